@@ -49,10 +49,55 @@ BASELINE_MAX_TETS = 200_000  # the exploded system's scipy matrix is ~3 KB per t
 THREADS = (1, 2)
 
 
-def box_with(n_tets: int):
-    k = max(1, round((n_tets / 6 / 4) ** (1 / 3)))  # cells n x n x 4n (a bar)
-    mesh = structured_box((k, k, 4 * k), (0.01 * k, 0.01 * k, 0.04 * k))
+def box_dims(n_tets: int) -> tuple[int, int, int]:
+    k = max(1, round((n_tets / 6 / 4) ** (1 / 3)))  # cells k x k x 4k (a bar)
+    return k, k, 4 * k
+
+
+def box_with(n_tets: int, dims: tuple[int, int, int] | None = None):
+    nx, ny, nz = dims or box_dims(n_tets)
+    mesh = structured_box((nx, ny, nz), (0.01 * nx, 0.01 * ny, 0.01 * nz))
     return sort_tets(mesh)[0]  # as the engine orders every mesh
+
+
+# Node a of tet t is a*T + t: the 12 slot rows of u, v and the forces lie 8T bytes apart. When 8T
+# is a multiple of 4096 (T a multiple of 512: box_dims gives that for k a multiple of 16, e.g.
+# 98,304 tets) every row starts at the same offset in a 4 KB page, all rows compete for the same
+# L1/L2 cache sets and the step slows down (see docs/performance.md). Such a size is measured
+# again on a neighbouring bar whose rows are staggered.
+def rows_alias(n_tets: int) -> bool:
+    return (8 * n_tets) % 4096 == 0
+
+
+def staggered_neighbour(n_tets: int) -> tuple[int, int, int]:
+    """Bar dims near n_tets tets (cross-section one cell narrower) whose row length is no multiple of 4 KB."""
+    k = box_dims(n_tets)[0] - 1
+    nz = max(1, round(n_tets / (6 * k * k)))
+    while rows_alias(6 * k * k * nz):
+        nz += 1
+    return k, k, nz
+
+
+def machine_text() -> str:
+    """CPU model, vector width and cache sizes (what the figures depend on)."""
+    cpu, flags = platform.machine(), ""
+    try:
+        info = open("/proc/cpuinfo").read().splitlines()
+        cpu = [x.split(":", 1)[1].strip() for x in info if x.startswith("model name")][0]
+        flags = [x.split(":", 1)[1] for x in info if x.startswith("flags")][0].split()
+    except (OSError, IndexError):
+        pass
+    simd = "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "no AVX2"
+    caches = []
+    for idx in ("index2", "index3"):
+        try:
+            base = f"/sys/devices/system/cpu/cpu0/cache/{idx}/"
+            level = open(base + "level").read().strip()
+            size = open(base + "size").read().strip()
+            caches.append(f"L{level} {size}")
+        except OSError:
+            pass
+    return f"{cpu}, {simd}" + (f", {' / '.join(caches)} (per core / shared as the OS reports them)" if caches else "")
 
 
 def load_text() -> str:
@@ -161,9 +206,9 @@ def triad_bandwidth(threads: int, n=16_000_000, reps=7) -> float:
 
 
 # ------------------------------------------------------------------------------ one size
-def measure_size(n_target: int, rounds: int, baselines: bool, bw: dict, log=print):
+def measure_size(n_target: int, rounds: int, baselines: bool, bw: dict, log=print, dims=None):
     t_setup = time.perf_counter()
-    mesh = box_with(n_target)
+    mesh = box_with(n_target, dims)
     law = constitutive.get_law("linear_elastic")
     K_bond = 100 * 72.8e9 / 1e-3
     dt = 1e-9
@@ -185,7 +230,7 @@ def measure_size(n_target: int, rounds: int, baselines: bool, bw: dict, log=prin
     no_loads = np.zeros((0, 1))
     setup = time.perf_counter() - t_setup
     row = {"tets": T, "bonds": nb_, "bytes_per_tet": current / T, "peak_bytes_per_tet": peak / T,
-           "setup_s": setup}
+           "setup_s": setup, "aliasing_rows": rows_alias(T)}
 
     def fused(n):
         stepper.advance(n, s.u, s.v, 0.5 * dt, dt, [], np.zeros((0, n + 1)))
@@ -328,7 +373,8 @@ def verdicts(rows, bw) -> list[str]:
         return "met" if ok else "NOT met"
 
     for r in small:
-        out.append(f"1 thread at {r['tets']} tets: {r['ns_1t']:.1f} ns/tet-step wall, {r['ns_1t_cpu']:.1f} CPU "
+        alias = " (aliasing rows)" if r["aliasing_rows"] else ""
+        out.append(f"1 thread at {r['tets']} tets{alias}: {r['ns_1t']:.1f} ns/tet-step wall, {r['ns_1t_cpu']:.1f} CPU "
                    f"(target <= 40): {mark(r['ns_1t'] <= 40)}")
     for r in big:
         out.append(f"2 threads at {r['tets']} tets: {r['ns_2t']:.1f} ns/tet-step (target <= 40): {mark(r['ns_2t'] <= 40)}")
@@ -370,10 +416,12 @@ def main(argv=None):
           + ", ".join(f"{moved / bw[t] * 1e9:.1f} ns" for t in THREADS) + " per tet-step)")
     rows = []
     for n in args.sizes:
-        row = measure_size(n, rounds=args.rounds, baselines=n <= BASELINE_MAX_TETS, bw=bw)
-        row["load"] = os.getloadavg()[0]
-        rows.append(row)
-        print(", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
+        todo = [None] + ([staggered_neighbour(n)] if rows_alias(6 * box_dims(n)[0] ** 2 * box_dims(n)[2]) else [])
+        for dims in todo:
+            row = measure_size(n, rounds=args.rounds, baselines=n <= BASELINE_MAX_TETS, bw=bw, dims=dims)
+            row["load"] = os.getloadavg()[0]
+            rows.append(row)
+            print(", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
     cold = warm = None
     if not args.no_fresh:
         cold, warm = fresh_process_times()
@@ -386,11 +434,7 @@ def main(argv=None):
     v = verdicts(rows, bw)
     print("\n".join(v))
     if args.write:
-        cpu = ""
-        try:
-            cpu = [line.split(":")[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")][0]
-        except (OSError, IndexError):
-            cpu = platform.machine()
+        cpu = machine_text()
         cmd = "python benchmarks/bench_step.py" + (f" --sizes {' '.join(map(str, args.sizes))}"
                                                    if args.sizes != [10_000, 100_000, 1_000_000] else "")
         L = ["# Performance", "",
@@ -415,11 +459,16 @@ def main(argv=None):
         for r in rows:
             npr = f"{r['ns_numpy'] / r['ns_1t']:.0f}x" if "ns_numpy" in r else "-"
             spr = f"{r['ns_scipy'] / r['ns_1t']:.1f}x" if "ns_scipy" in r else "-"
-            L.append(f"| {r['tets']} | {r['bonds']} | {r['ns_1t']:.1f} ({r['ns_1t_cpu']:.1f}) | {r['ns_2t']:.1f} | "
+            mark_a = " (a)" if r["aliasing_rows"] else ""
+            L.append(f"| {r['tets']}{mark_a} | {r['bonds']} | {r['ns_1t']:.1f} ({r['ns_1t_cpu']:.1f}) | {r['ns_2t']:.1f} | "
                      f"{r['speedup_2t']:.2f} | "
                      f"{r['ns_bond_2t']:.1f} | {r['roofline_1t']:.2f}, {r['roofline_2t']:.2f} | "
                      f"{r['ns_staged_1t']:.1f}, {r['ns_staged_2t']:.1f} | {npr} | {spr} | "
                      f"{r['bytes_per_tet']:.0f} ({r['peak_bytes_per_tet']:.0f}) |")
+        if any(r["aliasing_rows"] for r in rows):
+            L += ["", "(a) T is a multiple of 512: the 12 slot rows of each (3, 4T) array (node a*T + t) lie a "
+                  "multiple of 4 KB apart, so they compete for the same L1/L2 cache sets. The next row is a "
+                  "bar of nearly the same size whose rows are staggered."]
         L += ["", "## Continuous FEM (small strain, shared nodes) against scipy on the same assembled stiffness", "",
               "The engine's small-strain continuum steps with its own assembled stiffness in 3x3 node blocks "
               "(one compiled sweep per step, parallel over node rows, the update fused; staged: the product "

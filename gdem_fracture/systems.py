@@ -21,6 +21,7 @@ import numpy as np
 
 from constitutive.law import TractionSeparationLaw
 from gdem_fracture.kernels import continuum as ck
+from gdem_fracture.kernels import kernel_index
 from gdem_fracture.kernels.codegen import KernelSpec, bond_kernel_module
 from gdem_fracture.kernels.tet_element import element_forces, lame
 from gdem_fracture.mesh.tet_mesh import TetMesh
@@ -132,9 +133,10 @@ class ParticleSystem:
         else:  # every other law: each bond once, failure check fused (see codegen.bond_forces_fused)
             self._fused = self._module.bond_forces_fused
             bonds = a.bonds
-            self._btet = np.ascontiguousarray(bonds.tets[:, 0])
+            self._btet = kernel_index(np.ascontiguousarray(bonds.tets[:, 0]))
             self._bface = np.ascontiguousarray(bonds.faces[:, 0])
-            self._bnodes = np.ascontiguousarray(bonds.nodes)
+            self._bnodes = kernel_index(np.ascontiguousarray(bonds.nodes))
+            self._partner = kernel_index(self.assembly.face_table.partner)
             self._tb = np.zeros((max(self.n_bonds, 1), 9))  # a bond's tractions in one cache line or two
             self._eb = np.zeros((max(self.n_bonds, 1), 2))
             if failure is None:
@@ -151,7 +153,7 @@ class ParticleSystem:
         ft = self.assembly.face_table
         T = self.n_tets
         t = np.arange(T)
-        pfix = np.empty((12, T), dtype=ft.partner.dtype)
+        pfix = np.empty((12, T), dtype=kernel_index(ft.partner).dtype)
         for fa in range(4):
             for j in range(3):
                 pfix[3 * fa + j] = FACE_NODES[fa][j] * T + t  # no bond: the node itself (zero opening)
@@ -199,7 +201,7 @@ class ParticleSystem:
             return
         ft = self.assembly.face_table
         self._n_failed = self._fused(
-            self.reference, u, f, ft.coef, ft.own, ft.partner, ft.bond, self._btet, self._bface, self._bnodes,
+            self.reference, u, f, ft.coef, ft.own, self._partner, ft.bond, self._btet, self._bface, self._bnodes,
             self.active, self.contact, self.contact_stiffness, self._params, self._pfield, self.state_old,
             self.state_new, self._tb, self._eb, energy, self._crit_params, self._failed, self._info)
         self._checked_u = u if self.failure is not None else None
@@ -218,7 +220,7 @@ class ParticleSystem:
             if self._n_failed == 0:
                 return []
         else:
-            self._module.check_failure(self.reference, u, b.nodes, self.active, self._params, self._pfield,
+            self._module.check_failure(self.reference, u, kernel_index(b.nodes), self.active, self._params, self._pfield,
                                        self.state_old, self._crit_params, self._failed, self._info)
         idx = np.nonzero(self._failed)[0]
         if idx.size == 0:

@@ -39,3 +39,17 @@ def threads_for(n_tets: int) -> int:
     if given:
         return max(1, min(int(given), numba.config.NUMBA_NUM_THREADS))
     return 1 if n_tets < PARALLEL_MIN_TETS else numba.config.NUMBA_NUM_THREADS
+
+
+def kernel_index(index):
+    """An index array as the kernels should gather with it: int32 viewed as uint32 (no copy).
+
+    numba guards every array access through a *signed* index against negative values
+    (wraparound, a compare and an add per gathered value, which also keeps LLVM from
+    vectorising the gather cleanly); an unsigned index needs no guard. Node and tet indices are
+    never negative, so the same bits read as uint32 are the same indices. int64 arrays (meshes
+    beyond 2**31 nodes) are returned as they are: numba would turn uint64 mixed with int64 into
+    floats."""
+    import numpy as np
+
+    return index.view(np.uint32) if index.dtype == np.int32 else index

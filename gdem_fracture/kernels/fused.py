@@ -91,10 +91,9 @@ def update_stage(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
 
 
 @nb.njit(cache=True, error_model="numpy", boundscheck=False, _noalias=True)
-def element_stage(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
+def _element_loop(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
                   fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
                   g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, corotational):
-    """Stage 1 of a block: the tets' own forces (co-rotated or small strain) into the scratch f."""
     for t in range(volume.shape[0]):
         e = tet_kernel(ux0[t], uy0[t], uz0[t], ux1[t], uy1[t], uz1[t], ux2[t], uy2[t], uz2[t], ux3[t], uy3[t], uz3[t],
                        g0[t], g1[t], g2[t], g3[t], g4[t], g5[t], g6[t], g7[t], g8[t], volume[t], lam, mu,
@@ -103,6 +102,22 @@ def element_stage(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
         fx1[t] = e[3]; fy1[t] = e[4]; fz1[t] = e[5]
         fx2[t] = e[6]; fy2[t] = e[7]; fz2[t] = e[8]
         fx3[t] = e[9]; fy3[t] = e[10]; fz3[t] = e[11]
+
+
+@nb.njit(cache=True, error_model="numpy", boundscheck=False, _noalias=True)
+def element_stage(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
+                  fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
+                  g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, corotational):
+    """Stage 1 of a block: the tets' own forces (co-rotated or small strain) into the scratch f.
+    One loop per element mode: with the run-time flag inside, LLVM computes both modes."""
+    if corotational:
+        _element_loop(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
+                      fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
+                      g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, True)
+    else:
+        _element_loop(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
+                      fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
+                      g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, False)
 
 
 @nb.njit(cache=True, error_model="numpy", boundscheck=False, _noalias=True)
@@ -155,16 +170,13 @@ def bond_stage(ux, uy, uz,
 
 
 @nb.njit(cache=True, error_model="numpy", boundscheck=False, _noalias=True)
-def sweep_block(ux, uy, uz,
+def _sweep_loop(ux, uy, uz,
                 ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
                 vx0, vy0, vz0, vx1, vy1, vz1, vx2, vy2, vz2, vx3, vy3, vz3,
                 wx0, wy0, wz0, wx1, wy1, wz1, wx2, wy2, wz2, wx3, wy3, wz3,
                 g0, g1, g2, g3, g4, g5, g6, g7, g8, volume,
                 p00, p01, p02, p10, p11, p12, p20, p21, p22, p30, p31, p32,
                 m0, m1, m2, m3, lam, mu, corotational, K, lumped, h, dt):
-    """One block of tets: u (own slots ux0.. and whole rows ux, uy, uz for the partners) ->
-    v (vx0.., updated in place) and the next u (wx0..). Face f's own nodes are FACE_NODES[f]:
-    (1, 2, 3), (0, 3, 2), (0, 1, 3), (0, 2, 1)."""
     for t in range(volume.shape[0]):
         a0x = ux0[t]; a0y = uy0[t]; a0z = uz0[t]
         a1x = ux1[t]; a1y = uy1[t]; a1z = uz1[t]
@@ -223,6 +235,36 @@ def sweep_block(ux, uy, uz,
         v = (vx3[t] + s * fx) + s * fx; vx3[t] = v; wx3[t] = a3x + dt * v
         v = (vy3[t] + s * fy) + s * fy; vy3[t] = v; wy3[t] = a3y + dt * v
         v = (vz3[t] + s * fz) + s * fz; vz3[t] = v; wz3[t] = a3z + dt * v
+
+
+@nb.njit(cache=True, error_model="numpy", boundscheck=False, _noalias=True)
+def sweep_block(ux, uy, uz,
+                ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
+                vx0, vy0, vz0, vx1, vy1, vz1, vx2, vy2, vz2, vx3, vy3, vz3,
+                wx0, wy0, wz0, wx1, wy1, wz1, wx2, wy2, wz2, wx3, wy3, wz3,
+                g0, g1, g2, g3, g4, g5, g6, g7, g8, volume,
+                p00, p01, p02, p10, p11, p12, p20, p21, p22, p30, p31, p32,
+                m0, m1, m2, m3, lam, mu, corotational, K, lumped, h, dt):
+    """One block of tets: u (own slots ux0.. and whole rows ux, uy, uz for the partners) ->
+    v (vx0.., updated in place) and the next u (wx0..). Face f's own nodes are FACE_NODES[f]:
+    (1, 2, 3), (0, 3, 2), (0, 1, 3), (0, 2, 1).
+    One loop per element mode: with the run-time flag inside, LLVM computes both modes."""
+    if corotational:
+        _sweep_loop(ux, uy, uz,
+                    ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
+                    vx0, vy0, vz0, vx1, vy1, vz1, vx2, vy2, vz2, vx3, vy3, vz3,
+                    wx0, wy0, wz0, wx1, wy1, wz1, wx2, wy2, wz2, wx3, wy3, wz3,
+                    g0, g1, g2, g3, g4, g5, g6, g7, g8, volume,
+                    p00, p01, p02, p10, p11, p12, p20, p21, p22, p30, p31, p32,
+                    m0, m1, m2, m3, lam, mu, True, K, lumped, h, dt)
+    else:
+        _sweep_loop(ux, uy, uz,
+                    ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
+                    vx0, vy0, vz0, vx1, vy1, vz1, vx2, vy2, vz2, vx3, vy3, vz3,
+                    wx0, wy0, wz0, wx1, wy1, wz1, wx2, wy2, wz2, wx3, wy3, wz3,
+                    g0, g1, g2, g3, g4, g5, g6, g7, g8, volume,
+                    p00, p01, p02, p10, p11, p12, p20, p21, p22, p30, p31, p32,
+                    m0, m1, m2, m3, lam, mu, False, K, lumped, h, dt)
 
 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
