@@ -36,13 +36,16 @@ sys.path.insert(0, str(ROOT))
 
 import constitutive  # noqa: E402
 from gdem_fracture.integrator import ExplicitIntegrator  # noqa: E402
-from gdem_fracture.kernels.fused import BYTES_PER_TET_STEP, FusedStepper  # noqa: E402
+from gdem_fracture.kernels.fused import BYTES_PER_TET_STEP, DEPTH, FusedStepper  # noqa: E402
 from gdem_fracture.kernels.verlet import kick, kick_drift  # noqa: E402
 from gdem_fracture.linear_stiffness import stiffness_matrix  # noqa: E402
 from gdem_fracture.mesh.box import structured_box  # noqa: E402
 from gdem_fracture.mesh.ordering import sort_tets  # noqa: E402
 from gdem_fracture.scenario.model import MaterialSpec  # noqa: E402
 from gdem_fracture.systems import ContinuumSystem, ParticleSystem  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import step_stages  # noqa: E402
 
 ALU = MaterialSpec(2789.0, 72.8e9, 0.33)
 BASELINE_MAX_TETS = 200_000  # the exploded system's scipy matrix is ~3 KB per tet, numpy is slow
@@ -254,6 +257,8 @@ def measure_size(n_target: int, rounds: int, baselines: bool, bw: dict, log=prin
         row[f"ns_bond_{th}t"] = r["fused"] / nb_ * 1e9
         row[f"ns_staged_{th}t"] = r["staged"] / T * 1e9
     row["speedup_2t"] = row["ns_1t"] / row["ns_2t"]
+    set_threads(1)
+    row["stages"] = step_stages.measure(system, stepper, s.u, s.v, dt, rounds=max(3, rounds // 2))
     moved = BYTES_PER_TET_STEP
     for th in THREADS:
         row[f"roofline_{th}t"] = (moved / bw[th] * 1e9) / row[f"ns_{th}t"]
@@ -378,8 +383,11 @@ def verdicts(rows, bw) -> list[str]:
                    f"(target <= 40): {mark(r['ns_1t'] <= 40)}")
     for r in big:
         out.append(f"2 threads at {r['tets']} tets: {r['ns_2t']:.1f} ns/tet-step (target <= 40): {mark(r['ns_2t'] <= 40)}")
-        out.append(f"roofline at {r['tets']} tets, 2 threads: measured / triad time {1 / r['roofline_2t']:.2f}x "
-                   f"(target <= 1.3x): {mark(1 / r['roofline_2t'] <= 1.3)}")
+        out.append(f"roofline at {r['tets']} tets, 2 threads: measured / triad time over the layout's "
+                   f"{BYTES_PER_TET_STEP} B per tet-step {1 / r['roofline_2t']:.2f}x (target <= 1.3x): "
+                   f"{mark(1 / r['roofline_2t'] <= 1.3)}; with {DEPTH} steps per pass the step moves only "
+                   f"{BYTES_PER_TET_STEP // DEPTH} B per tet-step from memory, measured / triad time over those "
+                   f"{DEPTH / r['roofline_2t']:.1f}x (compute-bound)")
         out.append(f"2-thread speedup at {r['tets']} tets: {r['speedup_2t']:.2f} (target >= 1.6): "
                    f"{mark(r['speedup_2t'] >= 1.6)}")
         out.append(f"memory at {r['tets']} tets: {r['bytes_per_tet']:.0f} B/tet held, peak {r['peak_bytes_per_tet']:.0f} "
@@ -421,7 +429,9 @@ def main(argv=None):
             row = measure_size(n, rounds=args.rounds, baselines=n <= BASELINE_MAX_TETS, bw=bw, dims=dims)
             row["load"] = os.getloadavg()[0]
             rows.append(row)
-            print(", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
+            print(", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()
+                            if k != "stages"), flush=True)
+            print("  stages, CPU ns per tet, 1 thread: " + ", ".join(f"{k} {v:.1f}" for k, v in row["stages"].items()))
     cold = warm = None
     if not args.no_fresh:
         cold, warm = fresh_process_times()
@@ -446,8 +456,12 @@ def main(argv=None):
              "barrier for a descheduled thread) are not representative.", "",
              "Measured triad bandwidth: " + ", ".join(f"{bw[t] / 1e9:.1f} GB/s on {t} thread{'s' if t > 1 else ''}"
                                                       for t in THREADS)
-             + f". The fused step streams {moved} bytes per tet-step, so its memory roofline is "
-             + ", ".join(f"{moved / bw[t] * 1e9:.1f} ns" for t in THREADS) + " per tet-step.", "",
+             + f". The fused step streams {moved} bytes per tet and pass, so a step that made one pass its "
+             "memory roofline is " + ", ".join(f"{moved / bw[t] * 1e9:.1f} ns" for t in THREADS) + " per tet-step. "
+             f"While no load acts the engine does {DEPTH} steps per pass (temporal blocking, "
+             "`kernels.fused.sweep_deep`, bitwise single sweeps; the bar scenes here have no loads), so it moves "
+             f"{moved // DEPTH} bytes per tet-step from memory and is bound by its computation, not by the "
+             "bandwidth: the triad ratios in the table are against the one-pass bytes.", "",
              "## Full explicit step (co-rotated tets, linear bonds, Verlet), structured bar meshes", "",
              "Fused: the compiled step `gdem run` takes for such a scene; staged: the general step "
              "(separate element, bond and update passes) it takes otherwise. Medians of interleaved samples.", "",
@@ -469,6 +483,17 @@ def main(argv=None):
             L += ["", "(a) T is a multiple of 512: the 12 slot rows of each (3, 4T) array (node a*T + t) lie a "
                   "multiple of 4 KB apart, so they compete for the same L1/L2 cache sets. The next row is a "
                   "bar of nearly the same size whose rows are staggered."]
+        L += ["", "### Where the time goes", "",
+              "Each stage of the fused step timed on its own over the whole mesh (block after block, as in "
+              "the step; 1 thread, CPU time of the thread), by `benchmarks/step_stages.py`: the tets' own "
+              "forces (co-rotated and small strain), each tet's side of its bonds (36 partner values "
+              "gathered per tet), the gather alone, the Verlet update, and the whole fused step. Stages "
+              "timed alone stream their arrays separately, so they add up to more than the fused step.", "",
+              "| tets | " + " | ".join(step_stages.STAGES) + " |",
+              "|---|" + "---|" * len(step_stages.STAGES)]
+        for r in rows:
+            mark_a = " (a)" if r["aliasing_rows"] else ""
+            L.append(f"| {r['tets']}{mark_a} | " + " | ".join(f"{r['stages'][k]:.1f}" for k in step_stages.STAGES) + " |")
         L += ["", "## Continuous FEM (small strain, shared nodes) against scipy on the same assembled stiffness", "",
               "The engine's small-strain continuum steps with its own assembled stiffness in 3x3 node blocks "
               "(one compiled sweep per step, parallel over node rows, the update fused; staged: the product "

@@ -147,3 +147,69 @@ def test_small_strain_continuum_assembled_product_matches_the_element_path():
     small._bsr = bsr
     np.testing.assert_allclose(f_bsr, f_el, rtol=0, atol=1e-12 * np.abs(f_el).max())
     np.testing.assert_allclose(e_bsr.tet_strain, e_el.tet_strain, rtol=1e-12)
+
+
+def test_several_steps_per_pass_are_bitwise_single_sweeps_on_one_and_two_threads():
+    """``sweep_deep`` (DEPTH steps per pass over memory, later steps lagging behind) against
+    DEPTH single sweeps, in both block forms, on 1 and 2 threads (2 threads: a seam between the
+    threads' ranges that is finished level by level)."""
+    system = bar((8, 8, 44))  # 16,896 tets: 17 blocks, enough for two ranges of depth 4
+    stepper = fused.FusedStepper(system, 1.0 / system.mass)
+    m, d = stepper.reach, fused.DEPTH
+    assert m >= 1 and system.n_tets // fused.BLOCK >= 2 * 2 * d * m
+    rng = np.random.default_rng(2)
+    u0 = rng.standard_normal((3, system.n_nodes)) * 1e-6
+    v0 = rng.standard_normal((3, system.n_nodes)) * 1e-2
+    g = system.geometry
+    args = (g.grad, g.volume, system._pfix, stepper.inv_m4, system.lam, system.mu, True, stepper.K, False,
+            5e-9, 1e-8)
+    u, w, v = u0.copy(), np.zeros_like(u0), v0.copy()
+    for _ in range(d):
+        fused.sweep(u, w, v, *args)
+        u, w = w, u
+    expected = u.copy(), v.copy()
+    assert not np.array_equal(expected[0], u0)
+    before = numba.get_num_threads()
+    try:
+        for threads in (1, 2):
+            threads = min(threads, numba.config.NUMBA_NUM_THREADS)
+            numba.set_num_threads(threads)
+            assert fused.deep_fits(system.n_tets, m, d, threads)
+            for staged in (False, True):
+                u, w, v = u0.copy(), np.zeros_like(u0), v0.copy()
+                fused.sweep_deep(u, w, v, *args, m, d, threads, staged)
+                np.testing.assert_array_equal(u, expected[0], err_msg=f"u, {threads} threads, staged={staged}")
+                np.testing.assert_array_equal(v, expected[1], err_msg=f"v, {threads} threads, staged={staged}")
+    finally:
+        numba.set_num_threads(before)
+
+
+def test_deep_passes_leave_a_run_with_a_pulse_bitwise_unchanged():
+    """A run whose load acts only at the start: the steps after the pulse go DEPTH at a time,
+    and u, v and the load's work come out bitwise those of the run with single sweeps only."""
+    system = bar((8, 8, 44))
+    integ = pulled(system, True)
+    dt = integ.dt
+    T_pulse = 150 * dt
+    assert integ._fused is not None
+    n = 61  # odd: the stretch ends with single sweeps after the deep passes
+    amps = np.array([[5e8 * np.sin(np.pi * (k * dt) / T_pulse) if k * dt < T_pulse else 0.0
+                      for k in range(n + 1)]])
+    amps[0, 20:] = 0.0  # the load stops after sweep 19: the rest may go in deep passes
+    tractions = integ.tractions
+    assert len(tractions) == 1
+    stepper = integ._fused
+    assert fused.deep_fits(system.n_tets, stepper.reach, fused.DEPTH, numba.get_num_threads())  # the deep passes are taken
+    rng = np.random.default_rng(4)
+    u0 = rng.standard_normal((3, system.n_nodes)) * 1e-7
+    v0 = rng.standard_normal((3, system.n_nodes)) * 1e-3
+    out = {}
+    for deep in (False, True):
+        stepper.deep = deep
+        u, v = u0.copy(), v0.copy()
+        work, asum = stepper.advance(n, u, v, 0.5 * dt, dt, tractions, amps)
+        out[deep] = u, v, work, asum
+    stepper.deep = True
+    for a, b, name in zip(out[False], out[True], ("u", "v", "work", "amplitude sum")):
+        np.testing.assert_array_equal(b, a, err_msg=name)
+    assert out[True][2][0] != 0.0  # the load did work in the first sweeps

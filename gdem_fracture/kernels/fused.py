@@ -29,6 +29,11 @@ neighbours in memory and are (nearly always) in cache already.
 
 External nodal loads (tractions) are applied after the sweep as a sparse correction of the
 loaded nodes (their velocity and new position), which also books the loads' work.
+
+While no load acts, ``DEPTH`` steps go in one pass over memory (``sweep_deep``, temporal
+blocking): the later steps follow the first a few blocks behind, on data still in cache, with
+each tet's float operations those of single sweeps (bitwise the same result). Partner nodes are
+gathered through unsigned indices (``kernels.kernel_index``).
 """
 from __future__ import annotations
 
@@ -46,6 +51,11 @@ BLOCK = 1024  # tets per parallel block (the block's streams stay well inside L2
 # Up to this many tets one loop per block does everything (fastest while the arrays are mostly in
 # cache); above, three stages per block (fewer arrays streaming at once: see ``sweep_staged``).
 ONEPASS_MAX_TETS = 250_000
+# Steps per pass over memory while no load acts (``sweep_deep``): 4 steps per pass took the
+# 100k-tet bar from about 100 to 70 ns per tet-step on 1 thread, and from 47 to 36 on 2
+# (benchmarks/bench_temporal_blocking.py). Even: a pass ends in the buffer it started from.
+DEPTH = 4
+DEEP_STAGED = True  # large meshes: the blocks of a deep pass in the three-stage form
 
 
 @nb.njit(inline="always", cache=True)
@@ -347,6 +357,125 @@ def sweep_staged(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational
 
 
 @nb.njit(cache=True)
+def block_step(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk, staged):
+    """One fused step of block ``blk`` alone: src (u_k) -> dst (u_k+1), v in place; the same
+    float operations as the block's turn in ``sweep_onepass`` (or, ``staged``, ``sweep_staged``)."""
+    T = volume.shape[0]
+    U = src.reshape((3, 4, T))
+    W = dst.reshape((3, 4, T))
+    V = v.reshape((3, 4, T))
+    four = inv_m4.shape[0] == 4
+    r1 = 1 if four else 0
+    r2 = 2 if four else 0
+    r3 = 3 if four else 0
+    lo = blk * BLOCK
+    hi = min(T, lo + BLOCK)
+    if not staged:
+        sweep_block(src[0], src[1], src[2],
+                    U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
+                    U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
+                    V[0, 0, lo:hi], V[1, 0, lo:hi], V[2, 0, lo:hi], V[0, 1, lo:hi], V[1, 1, lo:hi], V[2, 1, lo:hi],
+                    V[0, 2, lo:hi], V[1, 2, lo:hi], V[2, 2, lo:hi], V[0, 3, lo:hi], V[1, 3, lo:hi], V[2, 3, lo:hi],
+                    W[0, 0, lo:hi], W[1, 0, lo:hi], W[2, 0, lo:hi], W[0, 1, lo:hi], W[1, 1, lo:hi], W[2, 1, lo:hi],
+                    W[0, 2, lo:hi], W[1, 2, lo:hi], W[2, 2, lo:hi], W[0, 3, lo:hi], W[1, 3, lo:hi], W[2, 3, lo:hi],
+                    grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
+                    grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi],
+                    pfix[0, lo:hi], pfix[1, lo:hi], pfix[2, lo:hi], pfix[3, lo:hi], pfix[4, lo:hi],
+                    pfix[5, lo:hi], pfix[6, lo:hi], pfix[7, lo:hi], pfix[8, lo:hi], pfix[9, lo:hi],
+                    pfix[10, lo:hi], pfix[11, lo:hi],
+                    inv_m4[0, lo:hi], inv_m4[r1, lo:hi], inv_m4[r2, lo:hi], inv_m4[r3, lo:hi],
+                    lam, mu, corotational, K, lumped, h, dt)
+        return
+    n = hi - lo
+    F = np.empty((12, BLOCK + 16))  # as in sweep_staged
+    element_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
+                  U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
+                  F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
+                  F[6, :n], F[7, :n], F[8, :n], F[9, :n], F[10, :n], F[11, :n],
+                  grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
+                  grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi], lam, mu, corotational)
+    bond_stage(src[0], src[1], src[2],
+               U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
+               U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
+               F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
+               F[6, :n], F[7, :n], F[8, :n], F[9, :n], F[10, :n], F[11, :n],
+               grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
+               grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi],
+               pfix[0, lo:hi], pfix[1, lo:hi], pfix[2, lo:hi], pfix[3, lo:hi], pfix[4, lo:hi],
+               pfix[5, lo:hi], pfix[6, lo:hi], pfix[7, lo:hi], pfix[8, lo:hi], pfix[9, lo:hi],
+               pfix[10, lo:hi], pfix[11, lo:hi], K, lumped)
+    update_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
+                 U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
+                 V[0, 0, lo:hi], V[1, 0, lo:hi], V[2, 0, lo:hi], V[0, 1, lo:hi], V[1, 1, lo:hi], V[2, 1, lo:hi],
+                 V[0, 2, lo:hi], V[1, 2, lo:hi], V[2, 2, lo:hi], V[0, 3, lo:hi], V[1, 3, lo:hi], V[2, 3, lo:hi],
+                 W[0, 0, lo:hi], W[1, 0, lo:hi], W[2, 0, lo:hi], W[0, 1, lo:hi], W[1, 1, lo:hi], W[2, 1, lo:hi],
+                 W[0, 2, lo:hi], W[1, 2, lo:hi], W[2, 2, lo:hi], W[0, 3, lo:hi], W[1, 3, lo:hi], W[2, 3, lo:hi],
+                 F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
+                 F[6, :n], F[7, :n], F[8, :n], F[9, :n], F[10, :n], F[11, :n],
+                 inv_m4[0, lo:hi], inv_m4[r1, lo:hi], inv_m4[r2, lo:hi], inv_m4[r3, lo:hi], h, dt)
+
+
+@nb.njit(cache=True)
+def _level(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, i, blk, staged):
+    """Step k + i of block blk in a pass that starts from ua: even i reads ua, odd i reads ub."""
+    if i % 2 == 0:
+        block_step(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk, staged)
+    else:
+        block_step(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk, staged)
+
+
+@nb.njit(parallel=True, cache=True)
+def sweep_deep(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m, d, nchunks,
+               staged):
+    """d (even) steps in one pass over memory, from ua (u_k) back into ua (u_k+d): see ``DEPTH``.
+
+    Level i (step k + i) of block j may run once level i - 1 has run on blocks up to j + m
+    (every partner lies within m blocks, see ``FusedStepper``): then both what it reads (u_k+i
+    of blocks j - m .. j + m) and what it overwrites (u_k+i-1 of block j, which level i - 1 of
+    blocks j - m .. j + m read) are settled. So level i lags i*m blocks behind level 0 and the
+    blocks in between are still in cache when the later levels reach them. Each of ``nchunks``
+    threads runs the pipeline over its own contiguous range of blocks, leaving out the blocks
+    within i*m of a boundary with another range at level i; after the barrier those are done
+    level by level. Each block's steps are the float operations of single sweeps: the result is
+    bitwise theirs, on any number of threads."""
+    T = volume.shape[0]
+    N = (T + BLOCK - 1) // BLOCK
+    for c in nb.prange(nchunks):
+        b0 = c * N // nchunks
+        b1 = (c + 1) * N // nchunks
+        for j in range(b0, b1 + (d - 1) * m):
+            for i in range(d):
+                jj = j - i * m
+                lo = b0 + (i * m if c > 0 else 0)
+                hi = b1 - (i * m if c < nchunks - 1 else 0)
+                if jj >= lo and jj < hi:
+                    _level(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, i, jj,
+                           staged)
+    for i in range(1, d):  # the seams between ranges, level by level
+        n_seam = 2 * i * m
+        for q in nb.prange((nchunks - 1) * n_seam):
+            s = q // n_seam
+            jj = (s + 1) * N // nchunks - i * m + q % n_seam
+            _level(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, i, jj, staged)
+
+
+@nb.njit(cache=True)
+def deep_fits(n_tets, m, d, threads):
+    """Whether a pass of depth d fits the mesh on ``threads`` threads (each range > its seams)."""
+    return m > 0 and (n_tets + BLOCK - 1) // BLOCK >= 2 * threads * d * m
+
+
+@nb.njit(cache=True)
+def loads_off(amps, k, d):
+    """No load acts from sweep k to sweep k + d (the amplitudes at their force times and the next)."""
+    for j in range(amps.shape[0]):
+        for q in range(k, k + d + 1):
+            if amps[j, q] != 0.0:
+                return False
+    return True
+
+
+@nb.njit(cache=True)
 def sweep(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt):
     """One fused step (see the module docstring) for all tets; u, u_next, v: (3, 4T), node a*T + t;
     pfix (12, T) partner nodes in each face's FACE_NODES order (a face without a bond: its own nodes);
@@ -398,15 +527,29 @@ def _after_sweep(k, dst, v, inv_m, h, dt, load_nodes, load_unit, load_ptr, amps,
 
 @nb.njit(cache=True)
 def run_onepass(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotational, K, lumped, h, dt,
-                load_nodes, load_unit, load_ptr, amps, work, asum):
+                load_nodes, load_unit, load_ptr, amps, work, asum, m, threads):
     """n fused steps from ua (u_1) and v (v_{1/2}); returns 0 when u_{n+1} ends in ua, 1 when in ub.
 
     Loads j = 0..nl-1 are load_nodes[load_ptr[j]:load_ptr[j+1]] with unit forces load_unit (3, m);
-    amps (nl, n + 1): their values at each sweep's force time and the next. Adds each load's work
+    amps (nl, n + 1): their values at each sweep's force times and the next. Adds each load's work
     (trapezoidal rule, unit load power x amplitude) to work[j] and dt x amplitude to asum[j].
+    While no load acts, ``DEPTH`` steps at a time go in one pass (``sweep_deep``; m: the partner
+    reach in blocks, 0 for never; threads: numba's thread count, as set for this run), bitwise the
+    same as single sweeps.
     (``run_onepass`` and ``run_staged`` differ only in the sweep's form: separate functions, so
     that a process compiles only the form its mesh needs.)"""
-    for k in range(n):
+    deep = deep_fits(volume.shape[0], m, DEPTH, threads)
+    k = 0
+    while k < n:
+        if deep and k + DEPTH <= n and loads_off(amps, k, DEPTH):
+            if k % 2 == 0:
+                sweep_deep(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m,
+                           DEPTH, threads, False)
+            else:
+                sweep_deep(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m,
+                           DEPTH, threads, False)
+            k += DEPTH  # no load: its correction and its work over these steps are zero
+            continue
         if k % 2 == 0:
             sweep_onepass(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
             dst = ub
@@ -414,14 +557,26 @@ def run_onepass(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corota
             sweep_onepass(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
             dst = ua
         _after_sweep(k, dst, v, inv_m, h, dt, load_nodes, load_unit, load_ptr, amps, work, asum)
+        k += 1
     return n % 2
 
 
 @nb.njit(cache=True)
 def run_staged(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotational, K, lumped, h, dt,
-               load_nodes, load_unit, load_ptr, amps, work, asum):
+               load_nodes, load_unit, load_ptr, amps, work, asum, m, threads):
     """``run_onepass`` with the large-mesh form of the sweep."""
-    for k in range(n):
+    deep = deep_fits(volume.shape[0], m, DEPTH, threads)
+    k = 0
+    while k < n:
+        if deep and k + DEPTH <= n and loads_off(amps, k, DEPTH):
+            if k % 2 == 0:
+                sweep_deep(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m,
+                           DEPTH, threads, DEEP_STAGED)
+            else:
+                sweep_deep(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m,
+                           DEPTH, threads, DEEP_STAGED)
+            k += DEPTH
+            continue
         if k % 2 == 0:
             sweep_staged(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
             dst = ub
@@ -429,6 +584,7 @@ def run_staged(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotat
             sweep_staged(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
             dst = ua
         _after_sweep(k, dst, v, inv_m, h, dt, load_nodes, load_unit, load_ptr, amps, work, asum)
+        k += 1
     return n % 2
 
 
@@ -447,9 +603,25 @@ def run_continuum(n, ua, ub, v, indptr, indices, vals, inv_m, h, dt, load_nodes,
     return n % 2
 
 
+def partner_reach_blocks(pfix: np.ndarray) -> int:
+    """m: every tet's partners lie within m blocks of ``BLOCK`` tets of it (tet t's partner nodes
+    are a*T + t'; the reach is max |t' - t|, rounded up to blocks)."""
+    T = pfix.shape[1]
+    if T == 0:
+        return 0
+    reach = 0
+    for row in pfix:  # 12 rows: no (12, T) int64 temporary at 1M tets
+        reach = max(reach, int(np.abs(row.astype(np.int64) % T - np.arange(T)).max()))
+    return -(-reach // BLOCK) if reach else 1
+
+
 class FusedStepper:
     """The fused step of a qualifying system (see ``qualifies``): a particle system, or the
-    small-strain continuum (``kernels.continuum.bsr_sweep``: the same leapfrog on shared nodes)."""
+    small-strain continuum (``kernels.continuum.bsr_sweep``: the same leapfrog on shared nodes).
+
+    ``deep``: whether stretches without loads may go ``DEPTH`` steps per pass (``sweep_deep``)."""
+
+    deep = True
 
     def __init__(self, system, inv_m: np.ndarray):
         self.system = system
@@ -464,6 +636,7 @@ class FusedStepper:
         self.inv_m4 = np.ascontiguousarray(m4[:1] if np.all(m4 == m4[0]) else m4)
         self.K = float(system._params[0])
         self.lumped = system.law.quadrature == "lumped"
+        self.reach = partner_reach_blocks(system._pfix)
 
     def advance(self, n: int, u: np.ndarray, v: np.ndarray, h: float, dt: float, tractions, amps, spare=None):
         """n sweeps from u = u_1 and v = v_{1/2} (both in place: u ends as u_{n+1}, v as v_{n+1/2}).
@@ -492,7 +665,8 @@ class FusedStepper:
         else:
             run = run_onepass if sy.n_tets <= ONEPASS_MAX_TETS else run_staged
             where = run(n, u, spare, v, g.grad, g.volume, sy._pfix, self.inv_m4, self.inv_m, sy.lam, sy.mu,
-                        sy.corotational, self.K, self.lumped, h, dt, nodes, unit, ptr, amps, work, asum)
+                        sy.corotational, self.K, self.lumped, h, dt, nodes, unit, ptr, amps, work, asum,
+                        self.reach if self.deep else 0, nb.get_num_threads())
         if where == 1:
             u[...] = spare
         return work, asum
