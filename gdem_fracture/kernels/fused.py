@@ -56,6 +56,9 @@ ONEPASS_MAX_TETS = 250_000
 # (benchmarks/bench_temporal_blocking.py). Even: a pass ends in the buffer it started from.
 DEPTH = 4
 DEEP_STAGED = True  # large meshes: the blocks of a deep pass in the three-stage form
+# Below this many blocks the whole mesh (8k tets: 4 MB) stays in the last-level cache anyway and
+# deep passes gained nothing (8,232 tets, 1 thread: 57 single, 62 deep; 30,000 tets: 137, 105).
+DEEP_MIN_BLOCKS = 16
 
 
 @nb.njit(inline="always", cache=True)
@@ -461,8 +464,10 @@ def sweep_deep(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, 
 
 @nb.njit(cache=True)
 def deep_fits(n_tets, m, d, threads):
-    """Whether a pass of depth d fits the mesh on ``threads`` threads (each range > its seams)."""
-    return m > 0 and (n_tets + BLOCK - 1) // BLOCK >= 2 * threads * d * m
+    """Whether passes of depth d pay and fit: the mesh is at least ``DEEP_MIN_BLOCKS`` blocks
+    and each thread's range is larger than its seams."""
+    n_blocks = (n_tets + BLOCK - 1) // BLOCK
+    return m > 0 and n_blocks >= DEEP_MIN_BLOCKS and n_blocks >= 2 * threads * d * m
 
 
 @nb.njit(cache=True)
