@@ -280,89 +280,10 @@ def sweep_block(ux, uy, uz,
                     m0, m1, m2, m3, lam, mu, False, K, lumped, h, dt)
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
-def sweep_onepass(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt):
-    """``sweep`` as one loop per block (tets, bonds and update together): the fastest form while
-    the mesh's arrays are (mostly) in cache."""
-    T = volume.shape[0]
-    U = u.reshape((3, 4, T))
-    W = u_next.reshape((3, 4, T))
-    V = v.reshape((3, 4, T))
-    four = inv_m4.shape[0] == 4
-    r1 = 1 if four else 0
-    r2 = 2 if four else 0
-    r3 = 3 if four else 0
-    n_blocks = (T + BLOCK - 1) // BLOCK
-    for blk in nb.prange(n_blocks):
-        lo = blk * BLOCK
-        hi = min(T, lo + BLOCK)
-        sweep_block(u[0], u[1], u[2],
-                    U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
-                    U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
-                    V[0, 0, lo:hi], V[1, 0, lo:hi], V[2, 0, lo:hi], V[0, 1, lo:hi], V[1, 1, lo:hi], V[2, 1, lo:hi],
-                    V[0, 2, lo:hi], V[1, 2, lo:hi], V[2, 2, lo:hi], V[0, 3, lo:hi], V[1, 3, lo:hi], V[2, 3, lo:hi],
-                    W[0, 0, lo:hi], W[1, 0, lo:hi], W[2, 0, lo:hi], W[0, 1, lo:hi], W[1, 1, lo:hi], W[2, 1, lo:hi],
-                    W[0, 2, lo:hi], W[1, 2, lo:hi], W[2, 2, lo:hi], W[0, 3, lo:hi], W[1, 3, lo:hi], W[2, 3, lo:hi],
-                    grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
-                    grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi],
-                    pfix[0, lo:hi], pfix[1, lo:hi], pfix[2, lo:hi], pfix[3, lo:hi], pfix[4, lo:hi],
-                    pfix[5, lo:hi], pfix[6, lo:hi], pfix[7, lo:hi], pfix[8, lo:hi], pfix[9, lo:hi],
-                    pfix[10, lo:hi], pfix[11, lo:hi],
-                    inv_m4[0, lo:hi], inv_m4[r1, lo:hi], inv_m4[r2, lo:hi], inv_m4[r3, lo:hi],
-                    lam, mu, corotational, K, lumped, h, dt)
-
-
-@nb.njit(parallel=True, cache=True, error_model="numpy")
-def sweep_staged(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt):
-    """``sweep`` for large meshes: each block runs in three stages -- tet forces into a per-block scratch f, bond forces added to
-    it, the update -- rather than as one loop: one loop with all ~60 arrays streaming at once
-    overwhelmed the hardware prefetchers (at 1M tets it ran at well under half the bandwidth).
-    The later stages re-read the block's u and geometry from cache, not from memory."""
-    T = volume.shape[0]
-    U = u.reshape((3, 4, T))
-    W = u_next.reshape((3, 4, T))
-    V = v.reshape((3, 4, T))
-    four = inv_m4.shape[0] == 4
-    r1 = 1 if four else 0
-    r2 = 2 if four else 0
-    r3 = 3 if four else 0
-    n_blocks = (T + BLOCK - 1) // BLOCK
-    for blk in nb.prange(n_blocks):
-        lo = blk * BLOCK
-        hi = min(T, lo + BLOCK)
-        n = hi - lo
-        F = np.empty((12, BLOCK + 16))  # rows staggered by 128 bytes (no 4K aliasing)
-        element_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
-                      U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
-                    F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
-                    F[6, :n], F[7, :n], F[8, :n], F[9, :n], F[10, :n], F[11, :n],
-                    grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
-                    grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi], lam, mu, corotational)
-        bond_stage(u[0], u[1], u[2],
-                    U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
-                    U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
-                    F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
-                    F[6, :n], F[7, :n], F[8, :n], F[9, :n], F[10, :n], F[11, :n],
-                    grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
-                    grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi],
-                    pfix[0, lo:hi], pfix[1, lo:hi], pfix[2, lo:hi], pfix[3, lo:hi], pfix[4, lo:hi],
-                    pfix[5, lo:hi], pfix[6, lo:hi], pfix[7, lo:hi], pfix[8, lo:hi], pfix[9, lo:hi],
-                   pfix[10, lo:hi], pfix[11, lo:hi], K, lumped)
-        update_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
-                     U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
-                     V[0, 0, lo:hi], V[1, 0, lo:hi], V[2, 0, lo:hi], V[0, 1, lo:hi], V[1, 1, lo:hi], V[2, 1, lo:hi],
-                     V[0, 2, lo:hi], V[1, 2, lo:hi], V[2, 2, lo:hi], V[0, 3, lo:hi], V[1, 3, lo:hi], V[2, 3, lo:hi],
-                     W[0, 0, lo:hi], W[1, 0, lo:hi], W[2, 0, lo:hi], W[0, 1, lo:hi], W[1, 1, lo:hi], W[2, 1, lo:hi],
-                     W[0, 2, lo:hi], W[1, 2, lo:hi], W[2, 2, lo:hi], W[0, 3, lo:hi], W[1, 3, lo:hi], W[2, 3, lo:hi],
-                     F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
-                     F[6, :n], F[7, :n], F[8, :n], F[9, :n], F[10, :n], F[11, :n],
-                     inv_m4[0, lo:hi], inv_m4[r1, lo:hi], inv_m4[r2, lo:hi], inv_m4[r3, lo:hi], h, dt)
-
-
 @nb.njit(cache=True)
-def block_step(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk, staged):
-    """One fused step of block ``blk`` alone: src (u_k) -> dst (u_k+1), v in place; the same
-    float operations as the block's turn in ``sweep_onepass`` (or, ``staged``, ``sweep_staged``)."""
+def block_onepass(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk):
+    """One fused step of block ``blk``: src (u_k) -> dst (u_k+1), v in place, as one loop over the
+    block's tets (``sweep_block``)."""
     T = volume.shape[0]
     U = src.reshape((3, 4, T))
     W = dst.reshape((3, 4, T))
@@ -373,24 +294,38 @@ def block_step(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K
     r3 = 3 if four else 0
     lo = blk * BLOCK
     hi = min(T, lo + BLOCK)
-    if not staged:
-        sweep_block(src[0], src[1], src[2],
-                    U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
-                    U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
-                    V[0, 0, lo:hi], V[1, 0, lo:hi], V[2, 0, lo:hi], V[0, 1, lo:hi], V[1, 1, lo:hi], V[2, 1, lo:hi],
-                    V[0, 2, lo:hi], V[1, 2, lo:hi], V[2, 2, lo:hi], V[0, 3, lo:hi], V[1, 3, lo:hi], V[2, 3, lo:hi],
-                    W[0, 0, lo:hi], W[1, 0, lo:hi], W[2, 0, lo:hi], W[0, 1, lo:hi], W[1, 1, lo:hi], W[2, 1, lo:hi],
-                    W[0, 2, lo:hi], W[1, 2, lo:hi], W[2, 2, lo:hi], W[0, 3, lo:hi], W[1, 3, lo:hi], W[2, 3, lo:hi],
-                    grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
-                    grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi],
-                    pfix[0, lo:hi], pfix[1, lo:hi], pfix[2, lo:hi], pfix[3, lo:hi], pfix[4, lo:hi],
-                    pfix[5, lo:hi], pfix[6, lo:hi], pfix[7, lo:hi], pfix[8, lo:hi], pfix[9, lo:hi],
-                    pfix[10, lo:hi], pfix[11, lo:hi],
-                    inv_m4[0, lo:hi], inv_m4[r1, lo:hi], inv_m4[r2, lo:hi], inv_m4[r3, lo:hi],
-                    lam, mu, corotational, K, lumped, h, dt)
-        return
+    sweep_block(src[0], src[1], src[2],
+                U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
+                U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
+                V[0, 0, lo:hi], V[1, 0, lo:hi], V[2, 0, lo:hi], V[0, 1, lo:hi], V[1, 1, lo:hi], V[2, 1, lo:hi],
+                V[0, 2, lo:hi], V[1, 2, lo:hi], V[2, 2, lo:hi], V[0, 3, lo:hi], V[1, 3, lo:hi], V[2, 3, lo:hi],
+                W[0, 0, lo:hi], W[1, 0, lo:hi], W[2, 0, lo:hi], W[0, 1, lo:hi], W[1, 1, lo:hi], W[2, 1, lo:hi],
+                W[0, 2, lo:hi], W[1, 2, lo:hi], W[2, 2, lo:hi], W[0, 3, lo:hi], W[1, 3, lo:hi], W[2, 3, lo:hi],
+                grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
+                grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi],
+                pfix[0, lo:hi], pfix[1, lo:hi], pfix[2, lo:hi], pfix[3, lo:hi], pfix[4, lo:hi],
+                pfix[5, lo:hi], pfix[6, lo:hi], pfix[7, lo:hi], pfix[8, lo:hi], pfix[9, lo:hi],
+                pfix[10, lo:hi], pfix[11, lo:hi],
+                inv_m4[0, lo:hi], inv_m4[r1, lo:hi], inv_m4[r2, lo:hi], inv_m4[r3, lo:hi],
+                lam, mu, corotational, K, lumped, h, dt)
+
+
+@nb.njit(cache=True)
+def block_staged(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk):
+    """``block_onepass`` in three loops: tet forces into a scratch f that stays in cache, bond
+    forces added, the update (the same float operations: bitwise the same result)."""
+    T = volume.shape[0]
+    U = src.reshape((3, 4, T))
+    W = dst.reshape((3, 4, T))
+    V = v.reshape((3, 4, T))
+    four = inv_m4.shape[0] == 4
+    r1 = 1 if four else 0
+    r2 = 2 if four else 0
+    r3 = 3 if four else 0
+    lo = blk * BLOCK
+    hi = min(T, lo + BLOCK)
     n = hi - lo
-    F = np.empty((12, BLOCK + 16))  # as in sweep_staged
+    F = np.empty((12, BLOCK + 16))  # rows staggered by 128 bytes (no 4K aliasing)
     element_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
                   U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
                   F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
@@ -418,13 +353,34 @@ def block_step(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K
                  inv_m4[0, lo:hi], inv_m4[r1, lo:hi], inv_m4[r2, lo:hi], inv_m4[r3, lo:hi], h, dt)
 
 
+@nb.njit(parallel=True, cache=True, error_model="numpy")
+def sweep_onepass(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt):
+    """``sweep`` as one loop per block (tets, bonds and update together): the fastest form while
+    the mesh's arrays are (mostly) in cache."""
+    n_blocks = (volume.shape[0] + BLOCK - 1) // BLOCK
+    for blk in nb.prange(n_blocks):
+        block_onepass(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk)
+
+
+@nb.njit(parallel=True, cache=True, error_model="numpy")
+def sweep_staged(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt):
+    """``sweep`` for large meshes: each block runs in three stages -- tet forces into a per-block scratch f, bond forces added to
+    it, the update -- rather than as one loop: one loop with all ~60 arrays streaming at once
+    overwhelmed the hardware prefetchers (at 1M tets it ran at well under half the bandwidth).
+    The later stages re-read the block's u and geometry from cache, not from memory."""
+    n_blocks = (volume.shape[0] + BLOCK - 1) // BLOCK
+    for blk in nb.prange(n_blocks):
+        block_staged(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk)
+
+
 @nb.njit(cache=True)
 def _level(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, i, blk, staged):
     """Step k + i of block blk in a pass that starts from ua: even i reads ua, odd i reads ub."""
-    if i % 2 == 0:
-        block_step(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk, staged)
+    src, dst = (ua, ub) if i % 2 == 0 else (ub, ua)
+    if staged:
+        block_staged(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk)
     else:
-        block_step(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk, staged)
+        block_onepass(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk)
 
 
 @nb.njit(parallel=True, cache=True)
@@ -532,62 +488,51 @@ def _after_sweep(k, dst, v, inv_m, h, dt, load_nodes, load_unit, load_ptr, amps,
 
 @nb.njit(cache=True)
 def run_onepass(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotational, K, lumped, h, dt,
-                load_nodes, load_unit, load_ptr, amps, work, asum, m, threads):
+                load_nodes, load_unit, load_ptr, amps, work, asum):
     """n fused steps from ua (u_1) and v (v_{1/2}); returns 0 when u_{n+1} ends in ua, 1 when in ub.
 
     Loads j = 0..nl-1 are load_nodes[load_ptr[j]:load_ptr[j+1]] with unit forces load_unit (3, m);
     amps (nl, n + 1): their values at each sweep's force times and the next. Adds each load's work
     (trapezoidal rule, unit load power x amplitude) to work[j] and dt x amplitude to asum[j].
-    While no load acts, ``DEPTH`` steps at a time go in one pass (``sweep_deep``; m: the partner
-    reach in blocks, 0 for never; threads: numba's thread count, as set for this run), bitwise the
-    same as single sweeps.
-    (``run_onepass`` and ``run_staged`` differ only in the sweep's form: separate functions, so
-    that a process compiles only the form its mesh needs.)"""
-    deep = deep_fits(volume.shape[0], m, DEPTH, threads)
-    k = 0
-    while k < n:
-        if deep and k + DEPTH <= n and loads_off(amps, k, DEPTH):
-            if k % 2 == 0:
-                sweep_deep(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m,
-                           DEPTH, threads, False)
-            else:
-                sweep_deep(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m,
-                           DEPTH, threads, False)
-            k += DEPTH  # no load: its correction and its work over these steps are zero
-            continue
-        if k % 2 == 0:
-            sweep_onepass(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
-            dst = ub
-        else:
-            sweep_onepass(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
-            dst = ua
+    (``run_onepass``, ``run_staged`` and ``run_deep`` differ in the sweep's form: separate functions,
+    so that a process compiles only the form its mesh needs.)"""
+    for k in range(n):
+        src, dst = (ua, ub) if k % 2 == 0 else (ub, ua)
+        sweep_onepass(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
         _after_sweep(k, dst, v, inv_m, h, dt, load_nodes, load_unit, load_ptr, amps, work, asum)
-        k += 1
     return n % 2
 
 
 @nb.njit(cache=True)
 def run_staged(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotational, K, lumped, h, dt,
-               load_nodes, load_unit, load_ptr, amps, work, asum, m, threads):
+               load_nodes, load_unit, load_ptr, amps, work, asum):
     """``run_onepass`` with the large-mesh form of the sweep."""
-    deep = deep_fits(volume.shape[0], m, DEPTH, threads)
+    for k in range(n):
+        src, dst = (ua, ub) if k % 2 == 0 else (ub, ua)
+        sweep_staged(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
+        _after_sweep(k, dst, v, inv_m, h, dt, load_nodes, load_unit, load_ptr, amps, work, asum)
+    return n % 2
+
+
+@nb.njit(cache=True)
+def run_deep(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotational, K, lumped, h, dt,
+             load_nodes, load_unit, load_ptr, amps, work, asum, m, threads, staged):
+    """``run_onepass`` (``staged``: ``run_staged``) for meshes where ``deep_fits``: while no load
+    acts, ``DEPTH`` steps at a time go in one pass (``sweep_deep``; m: the partner reach in blocks;
+    threads: numba's thread count, as set for this run), bitwise the same as single sweeps."""
+    deep_staged = staged and DEEP_STAGED
     k = 0
     while k < n:
-        if deep and k + DEPTH <= n and loads_off(amps, k, DEPTH):
-            if k % 2 == 0:
-                sweep_deep(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m,
-                           DEPTH, threads, DEEP_STAGED)
-            else:
-                sweep_deep(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m,
-                           DEPTH, threads, DEEP_STAGED)
-            k += DEPTH
+        src, dst = (ua, ub) if k % 2 == 0 else (ub, ua)
+        if k + DEPTH <= n and loads_off(amps, k, DEPTH):
+            sweep_deep(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m, DEPTH,
+                       threads, deep_staged)
+            k += DEPTH  # no load: its correction and its work over these steps are zero
             continue
-        if k % 2 == 0:
-            sweep_staged(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
-            dst = ub
+        if staged:
+            sweep_staged(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
         else:
-            sweep_staged(ub, ua, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
-            dst = ua
+            sweep_onepass(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt)
         _after_sweep(k, dst, v, inv_m, h, dt, load_nodes, load_unit, load_ptr, amps, work, asum)
         k += 1
     return n % 2
@@ -668,10 +613,14 @@ class FusedStepper:
         if sy.kind == "continuum":
             where = run_continuum(n, u, spare, v, *sy._bsr, self.inv_m, h, dt, nodes, unit, ptr, amps, work, asum)
         else:
-            run = run_onepass if sy.n_tets <= ONEPASS_MAX_TETS else run_staged
-            where = run(n, u, spare, v, g.grad, g.volume, sy._pfix, self.inv_m4, self.inv_m, sy.lam, sy.mu,
-                        sy.corotational, self.K, self.lumped, h, dt, nodes, unit, ptr, amps, work, asum,
-                        self.reach if self.deep else 0, nb.get_num_threads())
+            args = (n, u, spare, v, g.grad, g.volume, sy._pfix, self.inv_m4, self.inv_m, sy.lam, sy.mu,
+                    sy.corotational, self.K, self.lumped, h, dt, nodes, unit, ptr, amps, work, asum)
+            staged = sy.n_tets > ONEPASS_MAX_TETS
+            threads = nb.get_num_threads()
+            if self.deep and deep_fits(sy.n_tets, self.reach, DEPTH, threads):
+                where = run_deep(*args, self.reach, threads, staged)
+            else:
+                where = (run_staged if staged else run_onepass)(*args)
         if where == 1:
             u[...] = spare
         return work, asum

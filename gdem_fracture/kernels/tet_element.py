@@ -127,9 +127,11 @@ def tet_kernel(u0x, u0y, u0z, u1x, u1y, u1z, u2x, u2y, u2z, u3x, u3y, u3z,
 
 
 @nb.njit(cache=True, error_model="numpy", boundscheck=False, _noalias=True)
-def _element_loop(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
+def element_block(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
                   fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
                   g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, corotational, energy, want_energy):
+    """One contiguous block of tets: 1-D arrays per node slot and component, one loop that
+    LLVM vectorises (no exceptions: error_model numpy; no aliasing within an array)."""
     for t in range(volume.shape[0]):
         r = tet_kernel(ux0[t], uy0[t], uz0[t], ux1[t], uy1[t], uz1[t], ux2[t], uy2[t], uz2[t],
                        ux3[t], uy3[t], uz3[t], g0[t], g1[t], g2[t], g3[t], g4[t], g5[t], g6[t], g7[t], g8[t],
@@ -140,23 +142,6 @@ def _element_loop(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
         fx3[t] = r[9]; fy3[t] = r[10]; fz3[t] = r[11]
         if want_energy:
             energy[t] = r[12]
-
-
-@nb.njit(cache=True, error_model="numpy", boundscheck=False, _noalias=True)
-def element_block(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
-                  fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
-                  g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, corotational, energy, want_energy):
-    """One contiguous block of tets: 1-D arrays per node slot and component, one loop that
-    LLVM vectorises (no exceptions: error_model numpy; no aliasing within an array).
-    One loop per element mode: with the run-time flag inside, LLVM computes both modes."""
-    if corotational:
-        _element_loop(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
-                      fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
-                      g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, True, energy, want_energy)
-    else:
-        _element_loop(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
-                      fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
-                      g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, False, energy, want_energy)
 
 
 BLOCK = 2048  # tets per block: the working set of a block stays in L2
