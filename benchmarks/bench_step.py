@@ -385,9 +385,8 @@ def verdicts(rows, bw) -> list[str]:
         out.append(f"2 threads at {r['tets']} tets: {r['ns_2t']:.1f} ns/tet-step (target <= 40): {mark(r['ns_2t'] <= 40)}")
         out.append(f"roofline at {r['tets']} tets, 2 threads: measured / triad time over the layout's "
                    f"{BYTES_PER_TET_STEP} B per tet-step {1 / r['roofline_2t']:.2f}x (target <= 1.3x): "
-                   f"{mark(1 / r['roofline_2t'] <= 1.3)}; with {DEPTH} steps per pass the step moves only "
-                   f"{BYTES_PER_TET_STEP // DEPTH} B per tet-step from memory, measured / triad time over those "
-                   f"{DEPTH / r['roofline_2t']:.1f}x (compute-bound)")
+                   f"{mark(1 / r['roofline_2t'] <= 1.3)}; against {BYTES_PER_TET_STEP // DEPTH} B per tet-step (one pass "
+                   f"per {DEPTH} steps, if the later steps hit cache): {DEPTH / r['roofline_2t']:.1f}x")
         out.append(f"2-thread speedup at {r['tets']} tets: {r['speedup_2t']:.2f} (target >= 1.6): "
                    f"{mark(r['speedup_2t'] >= 1.6)}")
         out.append(f"memory at {r['tets']} tets: {r['bytes_per_tet']:.0f} B/tet held, peak {r['peak_bytes_per_tet']:.0f} "
@@ -424,7 +423,8 @@ def main(argv=None):
           + ", ".join(f"{moved / bw[t] * 1e9:.1f} ns" for t in THREADS) + " per tet-step)")
     rows = []
     for n in args.sizes:
-        todo = [None] + ([staggered_neighbour(n)] if rows_alias(6 * box_dims(n)[0] ** 2 * box_dims(n)[2]) else [])
+        nx, ny, nz = box_dims(n)
+        todo = [None] + ([staggered_neighbour(n)] if rows_alias(6 * nx * ny * nz) else [])
         for dims in todo:
             row = measure_size(n, rounds=args.rounds, baselines=n <= BASELINE_MAX_TETS, bw=bw, dims=dims)
             row["load"] = os.getloadavg()[0]
@@ -459,9 +459,11 @@ def main(argv=None):
              + f". The fused step streams {moved} bytes per tet and pass, so a step that made one pass its "
              "memory roofline is " + ", ".join(f"{moved / bw[t] * 1e9:.1f} ns" for t in THREADS) + " per tet-step. "
              f"While no load acts the engine does {DEPTH} steps per pass (temporal blocking, "
-             "`kernels.fused.sweep_deep`, bitwise single sweeps; the bar scenes here have no loads), so it moves "
-             f"{moved // DEPTH} bytes per tet-step from memory and is bound by its computation, not by the "
-             "bandwidth: the triad ratios in the table are against the one-pass bytes.", "",
+             "`kernels.fused.sweep_deep`, bitwise single sweeps; the bar scenes here have no loads). If the later "
+             f"steps of a pass find their data in cache, that is {moved // DEPTH} bytes per tet-step from memory "
+             "(arithmetic on the layout, not a measurement); the stage table below shows the computation alone "
+             "costing more than the one-pass roofline. The triad ratios in the table are against the one-pass "
+             "bytes.", "",
              "## Full explicit step (co-rotated tets, linear bonds, Verlet), structured bar meshes", "",
              "Fused: the compiled step `gdem run` takes for such a scene; staged: the general step "
              "(separate element, bond and update passes) it takes otherwise. Medians of interleaved samples.", "",

@@ -220,7 +220,7 @@ class ParticleSystem:
             if self._n_failed == 0:
                 return []
         else:
-            self._module.check_failure(self.reference, u, kernel_index(b.nodes), self.active, self._params, self._pfield,
+            self._module.check_failure(self.reference, u, self._bnodes, self.active, self._params, self._pfield,
                                        self.state_old, self._crit_params, self._failed, self._info)
         idx = np.nonzero(self._failed)[0]
         if idx.size == 0:

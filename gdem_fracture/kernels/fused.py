@@ -51,13 +51,14 @@ BLOCK = 1024  # tets per parallel block (the block's streams stay well inside L2
 # Up to this many tets one loop per block does everything (fastest while the arrays are mostly in
 # cache); above, three stages per block (fewer arrays streaming at once: see ``sweep_staged``).
 ONEPASS_MAX_TETS = 250_000
-# Steps per pass over memory while no load acts (``sweep_deep``): 4 steps per pass took the
-# 100k-tet bar from about 100 to 70 ns per tet-step on 1 thread, and from 47 to 36 on 2
-# (benchmarks/bench_temporal_blocking.py). Even: a pass ends in the buffer it started from.
+# Steps per pass over memory while no load acts (``sweep_deep``). On the 99,900-tet bar 4 steps
+# per pass took 82.6 -> 64.5 ns per tet-step on 1 thread and 45.8 -> 35.4 on 2 (AMD EPYC, AVX2;
+# `python benchmarks/bench_temporal_blocking.py [--threads 2]`); at 1M tets the gain was within
+# the machine's noise. Even: a pass ends in the buffer it started from.
 DEPTH = 4
-DEEP_STAGED = True  # large meshes: the blocks of a deep pass in the three-stage form
 # Below this many blocks the whole mesh (8k tets: 4 MB) stays in the last-level cache anyway and
-# deep passes gained nothing (8,232 tets, 1 thread: 57 single, 62 deep; 30,000 tets: 137, 105).
+# deep passes gained nothing (FusedStepper.advance with ``deep`` off / on, 1 thread: 8,232 tets
+# 57 / 62 ns per tet-step, 30,000 tets 137 / 105).
 DEEP_MIN_BLOCKS = 16
 
 
@@ -280,20 +281,21 @@ def sweep_block(ux, uy, uz,
                     m0, m1, m2, m3, lam, mu, False, K, lumped, h, dt)
 
 
+@nb.njit(inline="always", cache=True)
+def _block_views(src, dst, v, inv_m4, T, blk):
+    """(3, 4, T) views of u_k, u_k+1 and v, the inverse-mass row of each slot (one shared row or
+    four), and the tet range of block blk."""
+    four = inv_m4.shape[0] == 4
+    lo = blk * BLOCK
+    return (src.reshape((3, 4, T)), dst.reshape((3, 4, T)), v.reshape((3, 4, T)), 1 if four else 0,
+            2 if four else 0, 3 if four else 0, lo, min(T, lo + BLOCK))
+
+
 @nb.njit(cache=True)
 def block_onepass(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk):
     """One fused step of block ``blk``: src (u_k) -> dst (u_k+1), v in place, as one loop over the
     block's tets (``sweep_block``)."""
-    T = volume.shape[0]
-    U = src.reshape((3, 4, T))
-    W = dst.reshape((3, 4, T))
-    V = v.reshape((3, 4, T))
-    four = inv_m4.shape[0] == 4
-    r1 = 1 if four else 0
-    r2 = 2 if four else 0
-    r3 = 3 if four else 0
-    lo = blk * BLOCK
-    hi = min(T, lo + BLOCK)
+    U, W, V, r1, r2, r3, lo, hi = _block_views(src, dst, v, inv_m4, volume.shape[0], blk)
     sweep_block(src[0], src[1], src[2],
                 U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
                 U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
@@ -314,16 +316,7 @@ def block_onepass(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational
 def block_staged(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk):
     """``block_onepass`` in three loops: tet forces into a scratch f that stays in cache, bond
     forces added, the update (the same float operations: bitwise the same result)."""
-    T = volume.shape[0]
-    U = src.reshape((3, 4, T))
-    W = dst.reshape((3, 4, T))
-    V = v.reshape((3, 4, T))
-    four = inv_m4.shape[0] == 4
-    r1 = 1 if four else 0
-    r2 = 2 if four else 0
-    r3 = 3 if four else 0
-    lo = blk * BLOCK
-    hi = min(T, lo + BLOCK)
+    U, W, V, r1, r2, r3, lo, hi = _block_views(src, dst, v, inv_m4, volume.shape[0], blk)
     n = hi - lo
     F = np.empty((12, BLOCK + 16))  # rows staggered by 128 bytes (no 4K aliasing)
     element_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
@@ -518,15 +511,15 @@ def run_staged(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotat
 def run_deep(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotational, K, lumped, h, dt,
              load_nodes, load_unit, load_ptr, amps, work, asum, m, threads, staged):
     """``run_onepass`` (``staged``: ``run_staged``) for meshes where ``deep_fits``: while no load
-    acts, ``DEPTH`` steps at a time go in one pass (``sweep_deep``; m: the partner reach in blocks;
-    threads: numba's thread count, as set for this run), bitwise the same as single sweeps."""
-    deep_staged = staged and DEEP_STAGED
+    acts, ``DEPTH`` steps at a time go in one pass (``sweep_deep``, its blocks in the run's form;
+    m: the partner reach in blocks; threads: numba's thread count, as set for this run), bitwise
+    the same as single sweeps."""
     k = 0
     while k < n:
         src, dst = (ua, ub) if k % 2 == 0 else (ub, ua)
         if k + DEPTH <= n and loads_off(amps, k, DEPTH):
             sweep_deep(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, m, DEPTH,
-                       threads, deep_staged)
+                       threads, staged)
             k += DEPTH  # no load: its correction and its work over these steps are zero
             continue
         if staged:
