@@ -244,12 +244,27 @@ def measure_size(n_target: int, rounds: int, baselines: bool, bw: dict, log=prin
             system.forces(s.u, s.f)
             kick(s.v, s.f, inv_m, 0.5 * dt)
 
+    def unpadded(n):  # the fused step on the mesh's own row length (``kernels.fused.slot_stride``)
+        stepper.pad = False
+        try:
+            stepper.advance(n, s.u, s.v, 0.5 * dt, dt, [], np.zeros((0, n + 1)))
+        finally:
+            stepper.pad = True
+
+    padded = stepper.stride != T
+    row["stride"] = stepper.stride
+
     del no_loads
-    per = max(3, int(3e6 // T))  # steps per sample
+    # steps per sample: a whole number of deep passes (a run takes thousands of steps, so nearly all
+    # of them in passes of DEPTH; 3 steps at 1M tets would time single sweeps only)
+    per = DEPTH * max(2, -(-int(3e6 // T) // DEPTH))
     for th in THREADS:
         set_threads(th)
         c = {}
-        r = interleaved({"fused": fused, "staged": staged}, {"fused": per, "staged": per}, rounds, cpu=c)
+        variants = {"fused": fused, "staged": staged} | ({"unpadded": unpadded} if padded else {})
+        r = interleaved(variants, {k: per for k in variants}, rounds, cpu=c)
+        if padded:
+            row[f"ns_unpadded_{th}t"] = r["unpadded"] / T * 1e9
         if th == 1:
             row["ns_1t_cpu"] = c["fused"] / T * 1e9
             row["ns_staged_1t_cpu"] = c["staged"] / T * 1e9
@@ -483,8 +498,15 @@ def main(argv=None):
                      f"{r['bytes_per_tet']:.0f} ({r['peak_bytes_per_tet']:.0f}) |")
         if any(r["aliasing_rows"] for r in rows):
             L += ["", "(a) T is a multiple of 512: the 12 slot rows of each (3, 4T) array (node a*T + t) lie a "
-                  "multiple of 4 KB apart, so they compete for the same L1/L2 cache sets. The next row is a "
-                  "bar of nearly the same size whose rows are staggered."]
+                  "multiple of 4 KB apart, so they compete for the same L1/L2 cache sets. The fused step lays "
+                  "u and v out with padded rows for its sweeps (`kernels.fused.slot_stride`, in place); the "
+                  "staged step keeps the mesh's own rows. The next row is a bar of nearly the same size whose "
+                  "rows are staggered anyway."]
+            for r in rows:
+                if "ns_unpadded_1t" in r:
+                    L.append(f"At {r['tets']} tets the padded rows (length {r['stride']}) took {r['ns_1t']:.1f} / "
+                             f"{r['ns_2t']:.1f} ns per tet-step on 1 / 2 threads, the mesh's own rows "
+                             f"{r['ns_unpadded_1t']:.1f} / {r['ns_unpadded_2t']:.1f} (same run, interleaved).")
         L += ["", "### Where the time goes", "",
               "Each stage of the fused step timed on its own over the whole mesh (block after block, as in "
               "the step; 1 thread, CPU time of the thread), by `benchmarks/step_stages.py`: the tets' own "

@@ -10,6 +10,9 @@ array rather than a block in cache):
 - gather only: the same 36 partner values per tet copied into a block scratch, nothing else;
 - update: the two half kicks and the drift (``update_stage``);
 - the whole fused step (``fused.sweep``) for comparison.
+
+All on the rows the fused step sweeps: padded where the mesh's own would crowd the cache sets
+(``fused.slot_stride``).
 """
 from __future__ import annotations
 
@@ -24,8 +27,9 @@ from gdem_fracture.kernels.fused import BLOCK, bond_stage, element_stage, sweep,
 @nb.njit(cache=True)
 def _element_all(u, f, grad, volume, lam, mu, corotational):
     T = volume.shape[0]
-    U = u.reshape((3, 4, T))
-    F = f.reshape((3, 4, T))
+    S = u.shape[1] // 4  # the row length: T, or the fused step's padded one
+    U = u.reshape((3, 4, S))
+    F = f.reshape((3, 4, S))
     for lo in range(0, T, BLOCK):
         hi = min(T, lo + BLOCK)
         element_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi],
@@ -42,8 +46,9 @@ def _element_all(u, f, grad, volume, lam, mu, corotational):
 @nb.njit(cache=True)
 def _bonds_all(u, f, grad, volume, pfix, K, lumped):
     T = volume.shape[0]
-    U = u.reshape((3, 4, T))
-    F = f.reshape((3, 4, T))
+    S = u.shape[1] // 4  # the row length: T, or the fused step's padded one
+    U = u.reshape((3, 4, S))
+    F = f.reshape((3, 4, S))
     for lo in range(0, T, BLOCK):
         hi = min(T, lo + BLOCK)
         bond_stage(u[0], u[1], u[2],
@@ -83,10 +88,11 @@ def _gather_all(u, pfix, scratch):
 @nb.njit(cache=True)
 def _update_all(u, u_next, v, f, inv_m4, h, dt):
     T = inv_m4.shape[1]
-    U = u.reshape((3, 4, T))
-    W = u_next.reshape((3, 4, T))
-    V = v.reshape((3, 4, T))
-    F = f.reshape((3, 4, T))
+    S = u.shape[1] // 4
+    U = u.reshape((3, 4, S))
+    W = u_next.reshape((3, 4, S))
+    V = v.reshape((3, 4, S))
+    F = f.reshape((3, 4, S))
     four = inv_m4.shape[0] == 4
     r1 = 1 if four else 0
     r2 = 2 if four else 0
@@ -116,12 +122,15 @@ def measure(system, stepper, u, v, dt: float, rounds: int = 5) -> dict:
     the drivers are serial loops). ``stepper``: the system's FusedStepper; u, v are not changed."""
     g = system.geometry
     T = system.n_tets
-    uu = u.copy()
-    vv = v.copy()
-    f = np.zeros_like(u)
-    w = np.empty_like(u)
+    S = stepper.stride  # the rows the fused step sweeps (padded where the mesh's own would crowd the caches)
+    uu, vv = (np.zeros((3, 4, S)) for _ in range(2))
+    uu[:, :, :T] = u.reshape(3, 4, T)
+    vv[:, :, :T] = v.reshape(3, 4, T)
+    uu, vv = uu.reshape(3, 4 * S), vv.reshape(3, 4 * S)
+    f = np.zeros_like(uu)
+    w = np.empty_like(uu)
     scratch = np.empty((36, BLOCK))
-    pfix = system._pfix
+    pfix = system._pfix if S == T else stepper._pfix_wide
     h = 0.5 * dt
     run = {
         "element co-rotated": lambda: _element_all(uu, f, g.grad, g.volume, system.lam, system.mu, True),

@@ -82,7 +82,15 @@ class ExplicitIntegrator:
         self.energy_tolerance = energy_tolerance
         n = system.n_nodes
         self.inv_m = 1.0 / system.mass
-        self.state = State(np.zeros((3, n)), np.zeros((3, n)), np.zeros((3, n)))
+        self._fused = None
+        if fused is not False:
+            from gdem_fracture.kernels.fused import FusedStepper, qualifies
+
+            if qualifies(system, velocities, self.damping):
+                self._fused = FusedStepper(system, self.inv_m)
+        # the fused step may lay u, v and f (its second u buffer) out with padded rows in place
+        zeros = self._fused.zeros if self._fused is not None else (lambda: np.zeros((3, n)))
+        self.state = State(zeros(), zeros(), zeros())
         self.ledger = Ledger()
         self.deletions: list[tuple] = []  # rows of systems.DELETION_FIELDS
         self._violations = 0
@@ -99,12 +107,6 @@ class ExplicitIntegrator:
         # per set: u and f on its dofs at the step's start, work and kinetic-energy terms (c, k)
         self._bc_buf = [tuple(np.zeros((bc.components.size, bc.nodes.size)) for _ in range(4))
                         for bc in velocities]
-        self._fused = None
-        if fused is not False:
-            from gdem_fracture.kernels.fused import FusedStepper, qualifies
-
-            if qualifies(system, velocities, self.damping):
-                self._fused = FusedStepper(system, self.inv_m)
         self.compute_forces(with_energy=True)
         # prescribed velocities that start non-zero inject their kinetic energy at t = 0
         ke0 = sum(self._bc_kinetic(j) for j in range(len(velocities)))

@@ -213,3 +213,43 @@ def test_deep_passes_leave_a_run_with_a_pulse_bitwise_unchanged():
     for a, b, name in zip(out[False], out[True], ("u", "v", "work", "amplitude sum")):
         np.testing.assert_array_equal(b, a, err_msg=name)
     assert out[True][2][0] != 0.0  # the load did work in the first sweeps
+
+
+def test_slot_stride_spreads_the_rows_of_crowding_sizes_only():
+    """Row lengths whose 12 slot rows would start on the same cache sets get padded; others not."""
+    for T in (98_304, 16_896, 99_072, 1_001_472, 512, 97_920):  # T % 512 in (0, 256, 128)
+        S = fused.slot_stride(T)
+        assert T < S <= T + 64
+        lines = [(k * S % 512) // 8 for k in range(12)]
+        assert max(lines.count(x) for x in lines) <= 2
+    for T in (99_900, 1_029_000, 8_232, 1_931):
+        assert fused.slot_stride(T) == T
+
+
+def test_padded_rows_leave_a_run_bitwise_unchanged():
+    """A mesh whose rows crowd the cache sets (16,896 tets: a multiple of 512) runs its sweeps on
+    padded rows, widened and narrowed in place in the integrator's own arrays: u, v and the
+    load's work come out bitwise those of the mesh's own layout, with single sweeps and deep
+    passes, ending in either u buffer."""
+    system = bar((8, 8, 44))
+    integ = pulled(system, True)
+    stepper, s, dt = integ._fused, integ.state, integ.dt
+    assert stepper.stride > system.n_tets
+    assert stepper._wide(s.u) is not None and stepper._wide(s.f) is not None
+    rng = np.random.default_rng(5)
+    u0 = rng.standard_normal((3, system.n_nodes)) * 1e-7
+    v0 = rng.standard_normal((3, system.n_nodes)) * 1e-3
+    for n in (14, 15):
+        amps = np.zeros((1, n + 1))
+        amps[0, :6] = 5e8 * np.sin(np.linspace(0.1, 1.0, 6))  # a load, then deep passes
+        out = {}
+        for pad in (False, True):
+            stepper.pad = pad
+            s.u[...] = u0
+            s.v[...] = v0
+            work, asum = stepper.advance(n, s.u, s.v, 0.5 * dt, dt, integ.tractions, amps, spare=s.f)
+            out[pad] = s.u.copy(), s.v.copy(), work, asum
+        stepper.pad = True
+        for a, b, name in zip(out[False], out[True], ("u", "v", "work", "amplitude sum")):
+            np.testing.assert_array_equal(b, a, err_msg=f"{name}, n={n}")
+        assert not np.array_equal(out[True][0], u0) and out[True][2][0] != 0.0

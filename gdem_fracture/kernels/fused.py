@@ -33,7 +33,8 @@ loaded nodes (their velocity and new position), which also books the loads' work
 While no load acts, ``DEPTH`` steps go in one pass over memory (``sweep_deep``, temporal
 blocking): the later steps follow the first a few blocks behind, on data still in cache, with
 each tet's float operations those of single sweeps (bitwise the same result). Partner nodes are
-gathered through unsigned indices (``kernels.kernel_index``).
+gathered through unsigned indices (``kernels.kernel_index``). Where the mesh's own row length
+would crowd the cache sets, the sweeps run on padded rows (``slot_stride``, ``FusedStepper``).
 """
 from __future__ import annotations
 
@@ -287,7 +288,8 @@ def _block_views(src, dst, v, inv_m4, T, blk):
     four), and the tet range of block blk."""
     four = inv_m4.shape[0] == 4
     lo = blk * BLOCK
-    return (src.reshape((3, 4, T)), dst.reshape((3, 4, T)), v.reshape((3, 4, T)), 1 if four else 0,
+    S = src.shape[1] // 4
+    return (src.reshape((3, 4, S)), dst.reshape((3, 4, S)), v.reshape((3, 4, S)), 1 if four else 0,
             2 if four else 0, 3 if four else 0, lo, min(T, lo + BLOCK))
 
 
@@ -546,6 +548,47 @@ def run_continuum(n, ua, ub, v, indptr, indices, vals, inv_m, h, dt, load_nodes,
     return n % 2
 
 
+def slot_stride(T: int) -> int:
+    """Row length S >= T of the fused step's node arrays, laid out (3, 4, S): node a*S + t.
+
+    In a (3, 4T) array the 12 slot rows (component c, local node a) start k*T doubles apart
+    (k = 4c + a), and a block walks them in step, with those of u_k+1 and v: 36 streams. When
+    the rows' starts fall on the same cache sets (8T bytes a multiple of 4 KB: T a multiple of
+    512; less so of 256 or 128) the streams evict each other from L1 and L2: 98,304 tets took
+    117-145 ns per tet-step against 66-77 at the sizes around it, 1,001,472 tets (2 threads)
+    100 against 42-48 padded (1 thread, AMD EPYC; `python benchmarks/bench_step.py`). S spreads
+    the row starts over distinct sets (at most two per 64-byte line of a 4 KB page); the nodes
+    t = T..S-1 of each row are never read."""
+    S = T
+    while _rows_crowd(S):
+        S += 8
+    return S
+
+
+def _rows_crowd(S: int) -> bool:
+    lines: dict[int, int] = {}
+    for k in range(12):
+        line = (k * S % 512) // 8  # 4 KB = 512 doubles = 64 lines
+        lines[line] = lines.get(line, 0) + 1
+    return max(lines.values()) > 2
+
+
+@nb.njit(cache=True)
+def widen(buf, T, S):
+    """(3, 4T) rows -> (3, 4S) rows in place (buf: at least 12 S doubles); backwards, last row first."""
+    for k in range(11, 0, -1):
+        for i in range(T - 1, -1, -1):
+            buf[k * S + i] = buf[k * T + i]
+
+
+@nb.njit(cache=True)
+def narrow(buf, T, S):
+    """The inverse of ``widen``: (3, 4S) rows -> (3, 4T) rows in place, first row first."""
+    for k in range(1, 12):
+        for i in range(T):
+            buf[k * T + i] = buf[k * S + i]
+
+
 def partner_reach_blocks(pfix: np.ndarray) -> int:
     """m: every tet's partners lie within m blocks of ``BLOCK`` tets of it (tet t's partner nodes
     are a*T + t'; the reach is max |t' - t|, rounded up to blocks)."""
@@ -562,9 +605,12 @@ class FusedStepper:
     """The fused step of a qualifying system (see ``qualifies``): a particle system, or the
     small-strain continuum (``kernels.continuum.bsr_sweep``: the same leapfrog on shared nodes).
 
-    ``deep``: whether stretches without loads may go ``DEPTH`` steps per pass (``sweep_deep``)."""
+    ``deep``: whether stretches without loads may go ``DEPTH`` steps per pass (``sweep_deep``).
+    ``pad``: whether the sweeps may lay u, v out with a padded row length (``slot_stride``) where
+    the mesh's own rows would crowd the cache sets; the arrays need room for it (``zeros``)."""
 
     deep = True
+    pad = True
 
     def __init__(self, system, inv_m: np.ndarray):
         self.system = system
@@ -580,6 +626,28 @@ class FusedStepper:
         self.K = float(system._params[0])
         self.lumped = system.law.quadrature == "lumped"
         self.reach = partner_reach_blocks(system._pfix)
+        self.stride = S = slot_stride(T)
+        if S != T:  # the partner nodes and the nodal masses in the padded numbering
+            p = system._pfix
+            self._pfix_wide = (p + (p // T) * (S - T)).astype(p.dtype)
+            self._inv_m_wide = np.zeros(4 * S)
+            self._inv_m_wide.reshape(4, S)[:, :T] = m4
+
+    def zeros(self) -> np.ndarray:
+        """A (3, n_nodes) array of zeros with room behind it for the padded layout (``pad``)."""
+        n = self.system.n_nodes
+        if self.system.kind == "continuum" or self.stride == self.system.n_tets:
+            return np.zeros((3, n))
+        return np.zeros(12 * self.stride)[:3 * n].reshape(3, n)
+
+    def _wide(self, a: np.ndarray):
+        """The padded-layout buffer behind a (3, 4T) array made by ``zeros``, or None."""
+        base = a.base
+        need = 12 * self.stride
+        if (isinstance(base, np.ndarray) and base.ndim == 1 and base.size >= need and base.dtype == a.dtype
+                and a.flags.c_contiguous and base.ctypes.data == a.ctypes.data):
+            return base[:need]
+        return None
 
     def advance(self, n: int, u: np.ndarray, v: np.ndarray, h: float, dt: float, tractions, amps, spare=None):
         """n sweeps from u = u_1 and v = v_{1/2} (both in place: u ends as u_{n+1}, v as v_{n+1/2}).
@@ -587,9 +655,10 @@ class FusedStepper:
         ``amps`` (n_loads, n + 1): each traction's value at the sweeps' force times and one more.
         ``spare``: a (3, 4T) array the sweeps may overwrite (the second u buffer; the integrator
         lends its force array, which the step recomputes afterwards); one is made if not given.
+        When u, v and spare come from ``zeros`` and the mesh's rows crowd the cache sets, the
+        sweeps run on padded rows made in place (``slot_stride``), undone before returning.
         Returns (work (n_loads,), sum of dt x mid-step amplitude (n_loads,))."""
         sy = self.system
-        g = sy.geometry
         nl = len(tractions)
         if nl:
             nodes = np.concatenate([np.asarray(tr.nodes, dtype=np.int64) for tr in tractions])
@@ -601,22 +670,44 @@ class FusedStepper:
         amps = np.ascontiguousarray(np.asarray(amps, dtype=np.float64).reshape(nl, n + 1))
         if spare is None:
             if self._spare is None:
-                self._spare = np.empty_like(u)
+                self._spare = self.zeros()
             spare = self._spare
         if sy.kind == "continuum":
             where = run_continuum(n, u, spare, v, *sy._bsr, self.inv_m, h, dt, nodes, unit, ptr, amps, work, asum)
-        else:
-            args = (n, u, spare, v, g.grad, g.volume, sy._pfix, self.inv_m4, self.inv_m, sy.lam, sy.mu,
-                    sy.corotational, self.K, self.lumped, h, dt, nodes, unit, ptr, amps, work, asum)
-            staged = sy.n_tets > ONEPASS_MAX_TETS
-            threads = nb.get_num_threads()
-            if self.deep and deep_fits(sy.n_tets, self.reach, DEPTH, threads):
-                where = run_deep(*args, self.reach, threads, staged)
-            else:
-                where = (run_staged if staged else run_onepass)(*args)
-        if where == 1:
-            u[...] = spare
+            if where == 1:
+                u[...] = spare
+            return work, asum
+        T, S = sy.n_tets, self.stride
+        wide = [self._wide(a) for a in (u, v, spare)] if self.pad and S != T else [None]
+        if any(w is None for w in wide):  # the mesh's own layout
+            where = self._run(n, u, spare, v, sy._pfix, self.inv_m, h, dt, nodes, unit, ptr, amps, work, asum)
+            if where == 1:
+                u[...] = spare
+            return work, asum
+        wu, wv, ws = wide
+        widen(wu, T, S)
+        widen(wv, T, S)
+        shape = (3, 4 * S)
+        try:
+            where = self._run(n, wu.reshape(shape), ws.reshape(shape), wv.reshape(shape), self._pfix_wide,
+                              self._inv_m_wide, h, dt, nodes + (nodes // T) * (S - T), unit, ptr, amps, work, asum)
+            if where == 1:
+                wu[...] = ws
+        finally:  # the arrays leave in the mesh's own layout whatever happens
+            narrow(wu, T, S)
+            narrow(wv, T, S)
         return work, asum
+
+    def _run(self, n, u, spare, v, pfix, inv_m, h, dt, nodes, unit, ptr, amps, work, asum) -> int:
+        sy = self.system
+        g = sy.geometry
+        args = (n, u, spare, v, g.grad, g.volume, pfix, self.inv_m4, inv_m, sy.lam, sy.mu,
+                sy.corotational, self.K, self.lumped, h, dt, nodes, unit, ptr, amps, work, asum)
+        staged = sy.n_tets > ONEPASS_MAX_TETS
+        threads = nb.get_num_threads()
+        if self.deep and deep_fits(sy.n_tets, self.reach, DEPTH, threads):
+            return run_deep(*args, self.reach, threads, staged)
+        return (run_staged if staged else run_onepass)(*args)
 
 
 def qualifies(system, velocities, damping: float) -> bool:
