@@ -208,6 +208,37 @@ def triad_bandwidth(threads: int, n=16_000_000, reps=7) -> float:
     return 3 * 8 * n / float(np.median(ts))
 
 
+@numba.njit(cache=True)
+def _l1_work(y, reps):
+    for _ in range(reps):
+        for i in range(y.shape[0]):
+            y[i] = (y[i] * 0.9999999 + 1e-9) * 1.0000001 - 1e-9
+
+
+@numba.njit(parallel=True, cache=True)
+def _l1_chunks(ys, reps):
+    for c in numba.prange(ys.shape[0]):
+        _l1_work(ys[c], reps)
+
+
+def core_scaling(reps=2_000_000, rounds=5) -> float:
+    """How much compute a second thread adds: two chunks of a loop that stays in L1 (a 2 KB array
+    each, vectorised multiply-adds, no memory traffic), on 2 threads against 1. Two full cores
+    give about 2; two hardware threads of one core, or a core the host shares, less."""
+    ys = np.ones((2, 256))
+    t = {}
+    for th in THREADS:
+        set_threads(th)
+        _l1_chunks(ys, 10)
+        ts = []
+        for _ in range(rounds):
+            t0 = time.perf_counter()
+            _l1_chunks(ys, reps)
+            ts.append(time.perf_counter() - t0)
+        t[th] = float(np.median(ts))
+    return t[1] / t[max(THREADS)]
+
+
 # ------------------------------------------------------------------------------ one size
 def measure_size(n_target: int, rounds: int, baselines: bool, bw: dict, log=print, dims=None):
     t_setup = time.perf_counter()
@@ -432,6 +463,8 @@ def main(argv=None):
     print(f"numba {numba.__version__}, threading layer: ", end="")
     bw = {th: triad_bandwidth(th) for th in THREADS}
     print(numba.threading_layer())
+    scaling = core_scaling()
+    print(f"compute on 2 threads (a loop in L1): {scaling:.2f}x one thread (two full cores: about 2)")
     moved = BYTES_PER_TET_STEP
     print("triad bandwidth " + ", ".join(f"{bw[t] / 1e9:.1f} GB/s ({t} thread{'s' if t > 1 else ''})" for t in THREADS)
           + f"; the fused step streams {moved} bytes per tet (roofline "
@@ -469,6 +502,10 @@ def main(argv=None):
              f"Load average: {load_before} at the start, {load_after} at the end. Above about 0.5 other work "
              "shared the cores and the figures (the 2-thread ones most: every parallel region waits at a "
              "barrier for a descheduled thread) are not representative.", "",
+             f"Compute on the second core: a loop that stays in L1 (vectorised multiply-adds, no memory "
+             f"traffic; `core_scaling`) ran {scaling:.2f}x as fast on 2 threads as on 1. Two full cores give "
+             "about 2; less means the two threads share a core (or the host shares it), which bounds every "
+             "2-thread figure below that is limited by computation rather than memory.", "",
              "Measured triad bandwidth: " + ", ".join(f"{bw[t] / 1e9:.1f} GB/s on {t} thread{'s' if t > 1 else ''}"
                                                       for t in THREADS)
              + f". The fused step streams {moved} bytes per tet and pass, so a step that made one pass its "
