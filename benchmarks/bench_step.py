@@ -485,6 +485,8 @@ def main(argv=None):
         cold, warm = fresh_process_times()
         print(f"fresh process, first step of the default scenario: {cold:.1f} s with an empty kernel cache, "
               f"{warm:.1f} s with it filled")
+    scaling_end = core_scaling()
+    print(f"compute on 2 threads at the end: {scaling_end:.2f}x one thread")
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     load_after = load_text()
     total = time.perf_counter() - t_start
@@ -503,7 +505,8 @@ def main(argv=None):
              "shared the cores and the figures (the 2-thread ones most: every parallel region waits at a "
              "barrier for a descheduled thread) are not representative.", "",
              f"Compute on the second core: a loop that stays in L1 (vectorised multiply-adds, no memory "
-             f"traffic; `core_scaling`) ran {scaling:.2f}x as fast on 2 threads as on 1. Two full cores give "
+             f"traffic; `core_scaling`) ran {scaling:.2f}x as fast on 2 threads as on 1 at the start of the run, "
+             f"{scaling_end:.2f}x at its end. Two full cores give "
              "about 2; less means the two threads share a core (or the host shares it), which bounds every "
              "2-thread figure below that is limited by computation rather than memory.", "",
              "Measured triad bandwidth: " + ", ".join(f"{bw[t] / 1e9:.1f} GB/s on {t} thread{'s' if t > 1 else ''}"
