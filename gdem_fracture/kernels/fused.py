@@ -554,11 +554,11 @@ def slot_stride(T: int) -> int:
     In a (3, 4T) array the 12 slot rows (component c, local node a) start k*T doubles apart
     (k = 4c + a), and a block walks them in step, with those of u_k+1 and v: 36 streams. When
     the rows' starts fall on the same cache sets (8T bytes a multiple of 4 KB: T a multiple of
-    512; less so of 256 or 128) the streams evict each other from L1 and L2: 98,304 tets took
-    117-145 ns per tet-step against 66-77 at the sizes around it, 1,001,472 tets (2 threads)
-    100 against 42-48 padded (1 thread, AMD EPYC; `python benchmarks/bench_step.py`). S spreads
-    the row starts over distinct sets (at most two per 64-byte line of a 4 KB page); the nodes
-    t = T..S-1 of each row are never read."""
+    512; less so of 256 or 128) the streams evict each other from L1 and L2: on its own rows the
+    98,304-tet bar took 114.8 / 59.8 ns per tet-step on 1 / 2 threads, on padded rows 75.3 / 48.0,
+    and the 99,900-tet bar 77.2 / 43.3 (one run of `python benchmarks/bench_step.py`, AMD EPYC).
+    S spreads the row starts over distinct sets (at most two per 64-byte line of a 4 KB page);
+    the nodes t = T..S-1 of each row are never read."""
     S = T
     while _rows_crowd(S):
         S += 8
