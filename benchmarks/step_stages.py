@@ -5,10 +5,10 @@ functions (``kernels.fused``) block after block over all tets, so a stage stream
 from memory as it would inside the step (except the scratch forces, which here are a full-size
 array rather than a block in cache):
 
-- element, co-rotated / small strain: the tets' own forces (``element_stage``);
-- bonds: each tet's side of its bonds added to the forces, partners gathered (``bond_stage``);
+- element, co-rotated / small strain: the tets' own forces (``block_element``);
+- bonds: each tet's side of its bonds added to the forces, partners gathered (``block_bonds``);
 - gather only: the same 36 partner values per tet copied into a block scratch, nothing else;
-- update: the two half kicks and the drift (``update_stage``);
+- update: the two half kicks and the drift (``block_update``);
 - the whole fused step (``fused.sweep``) for comparison.
 
 All on the rows the fused step sweeps: padded where the mesh's own would crowd the cache sets
@@ -21,48 +21,23 @@ import time
 import numba as nb
 import numpy as np
 
-from gdem_fracture.kernels.fused import BLOCK, bond_stage, element_stage, sweep, update_stage
+from gdem_fracture.kernels.fused import BLOCK, block_bonds, block_element, block_update, block_views, sweep
 
 
 @nb.njit(cache=True)
-def _element_all(u, f, grad, volume, lam, mu, corotational):
+def _element_all(u, F, grad, volume, lam, mu, corotational):
     T = volume.shape[0]
-    S = u.shape[1] // 4  # the row length: T, or the fused step's padded one
-    U = u.reshape((3, 4, S))
-    F = f.reshape((3, 4, S))
+    U = u.reshape((3, 4, u.shape[1] // 4))  # rows of length T, or the fused step's padded ones
     for lo in range(0, T, BLOCK):
-        hi = min(T, lo + BLOCK)
-        element_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi],
-                      U[2, 1, lo:hi], U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi],
-                      U[1, 3, lo:hi], U[2, 3, lo:hi],
-                      F[0, 0, lo:hi], F[1, 0, lo:hi], F[2, 0, lo:hi], F[0, 1, lo:hi], F[1, 1, lo:hi],
-                      F[2, 1, lo:hi], F[0, 2, lo:hi], F[1, 2, lo:hi], F[2, 2, lo:hi], F[0, 3, lo:hi],
-                      F[1, 3, lo:hi], F[2, 3, lo:hi],
-                      grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
-                      grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi], lam, mu,
-                      corotational)
+        block_element(U, F, lo, grad, volume, lam, mu, corotational, lo, min(T, lo + BLOCK))
 
 
 @nb.njit(cache=True)
-def _bonds_all(u, f, grad, volume, pfix, K, lumped):
+def _bonds_all(u, F, grad, volume, pfix, K, lumped):
     T = volume.shape[0]
-    S = u.shape[1] // 4  # the row length: T, or the fused step's padded one
-    U = u.reshape((3, 4, S))
-    F = f.reshape((3, 4, S))
+    U = u.reshape((3, 4, u.shape[1] // 4))
     for lo in range(0, T, BLOCK):
-        hi = min(T, lo + BLOCK)
-        bond_stage(u[0], u[1], u[2],
-                   U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi],
-                   U[2, 1, lo:hi], U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi],
-                   U[1, 3, lo:hi], U[2, 3, lo:hi],
-                   F[0, 0, lo:hi], F[1, 0, lo:hi], F[2, 0, lo:hi], F[0, 1, lo:hi], F[1, 1, lo:hi],
-                   F[2, 1, lo:hi], F[0, 2, lo:hi], F[1, 2, lo:hi], F[2, 2, lo:hi], F[0, 3, lo:hi],
-                   F[1, 3, lo:hi], F[2, 3, lo:hi],
-                   grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
-                   grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi],
-                   pfix[0, lo:hi], pfix[1, lo:hi], pfix[2, lo:hi], pfix[3, lo:hi], pfix[4, lo:hi],
-                   pfix[5, lo:hi], pfix[6, lo:hi], pfix[7, lo:hi], pfix[8, lo:hi], pfix[9, lo:hi],
-                   pfix[10, lo:hi], pfix[11, lo:hi], K, lumped)
+        block_bonds(u, U, F, lo, grad, volume, pfix, K, lumped, lo, min(T, lo + BLOCK))
 
 
 @nb.njit(cache=True, error_model="numpy", boundscheck=False, _noalias=True)
@@ -86,32 +61,11 @@ def _gather_all(u, pfix, scratch):
 
 
 @nb.njit(cache=True)
-def _update_all(u, u_next, v, f, inv_m4, h, dt):
+def _update_all(u, u_next, v, F, inv_m4, h, dt):
     T = inv_m4.shape[1]
-    S = u.shape[1] // 4
-    U = u.reshape((3, 4, S))
-    W = u_next.reshape((3, 4, S))
-    V = v.reshape((3, 4, S))
-    F = f.reshape((3, 4, S))
-    four = inv_m4.shape[0] == 4
-    r1 = 1 if four else 0
-    r2 = 2 if four else 0
-    r3 = 3 if four else 0
-    for lo in range(0, T, BLOCK):
-        hi = min(T, lo + BLOCK)
-        update_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi],
-                     U[2, 1, lo:hi], U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi],
-                     U[1, 3, lo:hi], U[2, 3, lo:hi],
-                     V[0, 0, lo:hi], V[1, 0, lo:hi], V[2, 0, lo:hi], V[0, 1, lo:hi], V[1, 1, lo:hi],
-                     V[2, 1, lo:hi], V[0, 2, lo:hi], V[1, 2, lo:hi], V[2, 2, lo:hi], V[0, 3, lo:hi],
-                     V[1, 3, lo:hi], V[2, 3, lo:hi],
-                     W[0, 0, lo:hi], W[1, 0, lo:hi], W[2, 0, lo:hi], W[0, 1, lo:hi], W[1, 1, lo:hi],
-                     W[2, 1, lo:hi], W[0, 2, lo:hi], W[1, 2, lo:hi], W[2, 2, lo:hi], W[0, 3, lo:hi],
-                     W[1, 3, lo:hi], W[2, 3, lo:hi],
-                     F[0, 0, lo:hi], F[1, 0, lo:hi], F[2, 0, lo:hi], F[0, 1, lo:hi], F[1, 1, lo:hi],
-                     F[2, 1, lo:hi], F[0, 2, lo:hi], F[1, 2, lo:hi], F[2, 2, lo:hi], F[0, 3, lo:hi],
-                     F[1, 3, lo:hi], F[2, 3, lo:hi],
-                     inv_m4[0, lo:hi], inv_m4[r1, lo:hi], inv_m4[r2, lo:hi], inv_m4[r3, lo:hi], h, dt)
+    for blk in range((T + BLOCK - 1) // BLOCK):
+        U, W, V, r1, r2, r3, lo, hi = block_views(u, u_next, v, inv_m4, T, blk)
+        block_update(U, V, W, F, lo, inv_m4, r1, r2, r3, h, dt, lo, hi)
 
 
 STAGES = ("element co-rotated", "element small strain", "bonds", "gather only", "update", "whole fused step")
@@ -127,7 +81,7 @@ def measure(system, stepper, u, v, dt: float, rounds: int = 5) -> dict:
     uu[:, :, :T] = u.reshape(3, 4, T)
     vv[:, :, :T] = v.reshape(3, 4, T)
     uu, vv = uu.reshape(3, 4 * S), vv.reshape(3, 4 * S)
-    f = np.zeros_like(uu)
+    f = np.zeros((12, S))  # the forces, rows fx0, fy0, fz0, fx1, ... as the step's block scratch
     w = np.empty_like(uu)
     scratch = np.empty((36, BLOCK))
     pfix = system._pfix if S == T else stepper._pfix_wide

@@ -283,7 +283,7 @@ def sweep_block(ux, uy, uz,
 
 
 @nb.njit(inline="always", cache=True)
-def _block_views(src, dst, v, inv_m4, T, blk):
+def block_views(src, dst, v, inv_m4, T, blk):
     """(3, 4, T) views of u_k, u_k+1 and v, the inverse-mass row of each slot (one shared row or
     four), and the tet range of block blk."""
     four = inv_m4.shape[0] == 4
@@ -297,7 +297,7 @@ def _block_views(src, dst, v, inv_m4, T, blk):
 def block_onepass(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk):
     """One fused step of block ``blk``: src (u_k) -> dst (u_k+1), v in place, as one loop over the
     block's tets (``sweep_block``)."""
-    U, W, V, r1, r2, r3, lo, hi = _block_views(src, dst, v, inv_m4, volume.shape[0], blk)
+    U, W, V, r1, r2, r3, lo, hi = block_views(src, dst, v, inv_m4, volume.shape[0], blk)
     sweep_block(src[0], src[1], src[2],
                 U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
                 U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
@@ -315,37 +315,60 @@ def block_onepass(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational
 
 
 @nb.njit(cache=True)
-def block_staged(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk):
-    """``block_onepass`` in three loops: tet forces into a scratch f that stays in cache, bond
-    forces added, the update (the same float operations: bitwise the same result)."""
-    U, W, V, r1, r2, r3, lo, hi = _block_views(src, dst, v, inv_m4, volume.shape[0], blk)
-    n = hi - lo
-    F = np.empty((12, BLOCK + 16))  # rows staggered by 128 bytes (no 4K aliasing)
+def block_element(U, F, f0, grad, volume, lam, mu, corotational, lo, hi):
+    """Stage 1 of the tets lo..hi-1: their own forces into the columns f0.. of F (12 rows: fx0,
+    fy0, fz0, fx1, ...); U: u viewed (3, 4, S)."""
+    g = f0 + hi - lo
     element_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
                   U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
-                  F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
-                  F[6, :n], F[7, :n], F[8, :n], F[9, :n], F[10, :n], F[11, :n],
+                  F[0, f0:g], F[1, f0:g], F[2, f0:g], F[3, f0:g], F[4, f0:g], F[5, f0:g],
+                  F[6, f0:g], F[7, f0:g], F[8, f0:g], F[9, f0:g], F[10, f0:g], F[11, f0:g],
                   grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
                   grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi], lam, mu, corotational)
+
+
+@nb.njit(cache=True)
+def block_bonds(src, U, F, f0, grad, volume, pfix, K, lumped, lo, hi):
+    """Stage 2 of the tets lo..hi-1: their side of their bonds added to the columns f0.. of F,
+    the partners gathered from the whole rows of src (u)."""
+    g = f0 + hi - lo
     bond_stage(src[0], src[1], src[2],
                U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
                U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
-               F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
-               F[6, :n], F[7, :n], F[8, :n], F[9, :n], F[10, :n], F[11, :n],
+               F[0, f0:g], F[1, f0:g], F[2, f0:g], F[3, f0:g], F[4, f0:g], F[5, f0:g],
+               F[6, f0:g], F[7, f0:g], F[8, f0:g], F[9, f0:g], F[10, f0:g], F[11, f0:g],
                grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
                grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi], volume[lo:hi],
                pfix[0, lo:hi], pfix[1, lo:hi], pfix[2, lo:hi], pfix[3, lo:hi], pfix[4, lo:hi],
                pfix[5, lo:hi], pfix[6, lo:hi], pfix[7, lo:hi], pfix[8, lo:hi], pfix[9, lo:hi],
                pfix[10, lo:hi], pfix[11, lo:hi], K, lumped)
+
+
+@nb.njit(cache=True)
+def block_update(U, V, W, F, f0, inv_m4, r1, r2, r3, h, dt, lo, hi):
+    """Stage 3 of the tets lo..hi-1: the half kicks (V) and the drift (into W) with the forces in
+    the columns f0.. of F (the views and mass rows of ``block_views``)."""
+    g = f0 + hi - lo
     update_stage(U[0, 0, lo:hi], U[1, 0, lo:hi], U[2, 0, lo:hi], U[0, 1, lo:hi], U[1, 1, lo:hi], U[2, 1, lo:hi],
                  U[0, 2, lo:hi], U[1, 2, lo:hi], U[2, 2, lo:hi], U[0, 3, lo:hi], U[1, 3, lo:hi], U[2, 3, lo:hi],
                  V[0, 0, lo:hi], V[1, 0, lo:hi], V[2, 0, lo:hi], V[0, 1, lo:hi], V[1, 1, lo:hi], V[2, 1, lo:hi],
                  V[0, 2, lo:hi], V[1, 2, lo:hi], V[2, 2, lo:hi], V[0, 3, lo:hi], V[1, 3, lo:hi], V[2, 3, lo:hi],
                  W[0, 0, lo:hi], W[1, 0, lo:hi], W[2, 0, lo:hi], W[0, 1, lo:hi], W[1, 1, lo:hi], W[2, 1, lo:hi],
                  W[0, 2, lo:hi], W[1, 2, lo:hi], W[2, 2, lo:hi], W[0, 3, lo:hi], W[1, 3, lo:hi], W[2, 3, lo:hi],
-                 F[0, :n], F[1, :n], F[2, :n], F[3, :n], F[4, :n], F[5, :n],
-                 F[6, :n], F[7, :n], F[8, :n], F[9, :n], F[10, :n], F[11, :n],
+                 F[0, f0:g], F[1, f0:g], F[2, f0:g], F[3, f0:g], F[4, f0:g], F[5, f0:g],
+                 F[6, f0:g], F[7, f0:g], F[8, f0:g], F[9, f0:g], F[10, f0:g], F[11, f0:g],
                  inv_m4[0, lo:hi], inv_m4[r1, lo:hi], inv_m4[r2, lo:hi], inv_m4[r3, lo:hi], h, dt)
+
+
+@nb.njit(cache=True)
+def block_staged(src, dst, v, grad, volume, pfix, inv_m4, lam, mu, corotational, K, lumped, h, dt, blk):
+    """``block_onepass`` in three loops: tet forces into a scratch f that stays in cache, bond
+    forces added, the update (the same float operations: bitwise the same result)."""
+    U, W, V, r1, r2, r3, lo, hi = block_views(src, dst, v, inv_m4, volume.shape[0], blk)
+    F = np.empty((12, BLOCK + 16))  # rows staggered by 128 bytes (no 4K aliasing)
+    block_element(U, F, 0, grad, volume, lam, mu, corotational, lo, hi)
+    block_bonds(src, U, F, 0, grad, volume, pfix, K, lumped, lo, hi)
+    block_update(U, V, W, F, 0, inv_m4, r1, r2, r3, h, dt, lo, hi)
 
 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
@@ -674,17 +697,21 @@ class FusedStepper:
             spare = self._spare
         if sy.kind == "continuum":
             where = run_continuum(n, u, spare, v, *sy._bsr, self.inv_m, h, dt, nodes, unit, ptr, amps, work, asum)
-            if where == 1:
-                u[...] = spare
-            return work, asum
-        T, S = sy.n_tets, self.stride
-        wide = [self._wide(a) for a in (u, v, spare)] if self.pad and S != T else [None]
-        if any(w is None for w in wide):  # the mesh's own layout
-            where = self._run(n, u, spare, v, sy._pfix, self.inv_m, h, dt, nodes, unit, ptr, amps, work, asum)
-            if where == 1:
-                u[...] = spare
-            return work, asum
-        wu, wv, ws = wide
+        else:
+            T, S = sy.n_tets, self.stride
+            wide = [self._wide(a) for a in (u, v, spare)] if self.pad and S != T else [None]
+            if any(w is None for w in wide):  # the mesh's own layout
+                where = self._run(n, u, spare, v, sy._pfix, self.inv_m, h, dt, nodes, unit, ptr, amps, work, asum)
+            else:
+                where = self._run_padded(n, *wide, h, dt, nodes, unit, ptr, amps, work, asum)
+        if where == 1:
+            u[...] = spare
+        return work, asum
+
+    def _run_padded(self, n, wu, wv, ws, h, dt, nodes, unit, ptr, amps, work, asum) -> int:
+        """``_run`` on padded rows, made in place in the buffers behind u, v and spare (``_wide``)
+        and undone afterwards; returns 0: u holds the result."""
+        T, S = self.system.n_tets, self.stride
         widen(wu, T, S)
         widen(wv, T, S)
         shape = (3, 4 * S)
@@ -696,7 +723,7 @@ class FusedStepper:
         finally:  # the arrays leave in the mesh's own layout whatever happens
             narrow(wu, T, S)
             narrow(wv, T, S)
-        return work, asum
+        return 0
 
     def _run(self, n, u, spare, v, pfix, inv_m, h, dt, nodes, unit, ptr, amps, work, asum) -> int:
         sy = self.system
