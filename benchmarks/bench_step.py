@@ -41,7 +41,7 @@ from gdem_fracture.kernels.verlet import kick, kick_drift  # noqa: E402
 from gdem_fracture.linear_stiffness import stiffness_matrix  # noqa: E402
 from gdem_fracture.mesh.box import structured_box  # noqa: E402
 from gdem_fracture.mesh.ordering import sort_tets  # noqa: E402
-from gdem_fracture.scenario.model import MaterialSpec  # noqa: E402
+from gdem_fracture.scene import MaterialSpec  # noqa: E402
 from gdem_fracture.systems import ContinuumSystem, ParticleSystem  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

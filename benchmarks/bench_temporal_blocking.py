@@ -32,7 +32,7 @@ from gdem_fracture.kernels import fused  # noqa: E402
 from gdem_fracture.kernels.fused import BLOCK, partner_reach_blocks, sweep_deep  # noqa: E402
 from gdem_fracture.mesh.box import structured_box  # noqa: E402
 from gdem_fracture.mesh.ordering import sort_tets  # noqa: E402
-from gdem_fracture.scenario.model import MaterialSpec  # noqa: E402
+from gdem_fracture.scene import MaterialSpec  # noqa: E402
 from gdem_fracture.systems import ParticleSystem  # noqa: E402
 
 ALU = MaterialSpec(2789.0, 72.8e9, 0.33)

@@ -25,7 +25,7 @@ import constitutive  # noqa: E402
 from constitutive import bilinear  # noqa: E402
 from constitutive.failure import get_criterion  # noqa: E402
 from gdem_fracture.mesh.box import structured_box  # noqa: E402
-from gdem_fracture.scenario.model import MaterialSpec  # noqa: E402
+from gdem_fracture.scene import MaterialSpec  # noqa: E402
 from gdem_fracture.systems import Failure, ParticleSystem  # noqa: E402
 
 PARAMS = dict(stiffness=1.456e16, strength_normal=20e6, strength_shear=20e6, G_Ic=50.0, G_IIc=50.0, bk_eta=2.0)

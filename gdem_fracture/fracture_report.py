@@ -943,7 +943,7 @@ class crack_path:
     def __enter__(self):
         import gdem_fracture.model_builder as mb
         from gdem_fracture.mesh.checks import FACE_NODES, face_adjacency
-        from gdem_fracture.scenario.model import GroupSelector
+        from gdem_fracture.scene import GroupSelector
         from gdem_fracture.selectors import face_mask
 
         self._mb, self._orig = mb, mb.ParticleSystem

@@ -10,7 +10,7 @@ from gdem_fracture.mesh.checks import check_mesh
 from gdem_fracture.mesh.ordering import sort_tets
 from gdem_fracture.mesh.quality import mesh_quality
 from gdem_fracture.mesh.tet_mesh import TetMesh
-from gdem_fracture.scenario.model import RandomField, Scenario
+from gdem_fracture.scene import RandomField, Scenario
 from gdem_fracture.systems import ContinuumSystem, Failure, ParticleSystem
 
 
@@ -28,7 +28,7 @@ def build_mesh(scenario: Scenario) -> TetMesh:
     else:
         import importlib
 
-        from gdem_fracture.scenario.loader import MESH_BUILDERS
+        from gdem_fracture.mesh import MESH_BUILDERS
 
         module, fn = MESH_BUILDERS[spec.generator]
         mesh = getattr(importlib.import_module(module), fn)(**spec.builder_args)

@@ -20,7 +20,7 @@ from gdem_fracture.output.xdmf import write_xdmf
 from gdem_fracture.reference.comparison import compare_with_reference, momentum_errors
 from gdem_fracture.sampling import section_average_matrix
 from gdem_fracture.scenario import load_scenario, parse_scenario
-from gdem_fracture.scenario.model import Scenario
+from gdem_fracture.scene import Scenario
 from gdem_fracture.stable_dt import StableStep, mass_scaling, stable_time_step
 
 

@@ -5,7 +5,7 @@ import numpy as np
 
 from gdem_fracture.errors import InputError
 from gdem_fracture.mesh.tet_mesh import TetMesh
-from gdem_fracture.scenario.model import BoxSelector, GroupSelector, PlaneSelector, Selector
+from gdem_fracture.scene import BoxSelector, GroupSelector, PlaneSelector, Selector
 
 
 def describe(selector: Selector) -> str:

@@ -26,7 +26,7 @@ from gdem_fracture.kernels.codegen import KernelSpec, bond_kernel_module
 from gdem_fracture.kernels.tet_element import element_forces, lame
 from gdem_fracture.mesh.tet_mesh import TetMesh
 from gdem_fracture.particles import ParticleAssembly, TetGeometry, split_mesh
-from gdem_fracture.scenario.model import MaterialSpec
+from gdem_fracture.scene import MaterialSpec
 
 
 @dataclass

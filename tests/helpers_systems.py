@@ -3,7 +3,7 @@ import numpy as np
 
 import constitutive
 from gdem_fracture.mesh.box import structured_box
-from gdem_fracture.scenario.model import MaterialSpec
+from gdem_fracture.scene import MaterialSpec
 from gdem_fracture.systems import ContinuumSystem, ParticleSystem
 
 ALU = MaterialSpec(density=2789.0, young_modulus=72.8e9, poisson_ratio=0.33)

@@ -10,7 +10,7 @@ from gdem_fracture.output.plots import plot_energies, plot_sections
 from gdem_fracture.reference.analytic_rod import (
     TruncatedPulseWarning, bar_speed, first_transit_window, rod_displacement, rod_velocity)
 from gdem_fracture.reference.metrics import arrival_time, peak_value
-from gdem_fracture.scenario.model import HalfSine, ThesisPulse
+from gdem_fracture.scene import HalfSine, ThesisPulse
 
 E, RHO = 72.8e9, 2789.0
 C = math.sqrt(E / RHO)

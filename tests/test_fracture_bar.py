@@ -13,7 +13,7 @@ from gdem_fracture.loads.nodal import resolve_velocity
 from gdem_fracture.mesh.box import structured_box
 from gdem_fracture.mesh.ordering import compact_points
 from gdem_fracture.mesh.tet_mesh import TetMesh
-from gdem_fracture.scenario.model import MaterialSpec, PlaneSelector, SmoothRamp, VelocityLoad
+from gdem_fracture.scene import MaterialSpec, PlaneSelector, SmoothRamp, VelocityLoad
 from gdem_fracture.stable_dt import stable_time_step
 from gdem_fracture.systems import Failure, ParticleSystem
 

@@ -9,7 +9,7 @@ from gdem_fracture.kernels import fused
 from gdem_fracture.loads.nodal import resolve_traction
 from gdem_fracture.mesh.box import structured_box
 from gdem_fracture.mesh.ordering import sort_tets
-from gdem_fracture.scenario.model import HalfSine, MaterialSpec, PlaneSelector, TractionLoad
+from gdem_fracture.scene import HalfSine, MaterialSpec, PlaneSelector, TractionLoad
 from gdem_fracture.stable_dt import stable_time_step
 from gdem_fracture.systems import ParticleSystem
 

@@ -5,7 +5,7 @@ import pytest
 from gdem_fracture.errors import InputError
 from gdem_fracture.integrator import ExplicitIntegrator
 from gdem_fracture.loads.nodal import resolve_traction, resolve_velocity
-from gdem_fracture.scenario.model import (BoxSelector, Constant, PlaneSelector, SmoothRamp, TractionLoad,
+from gdem_fracture.scene import (BoxSelector, Constant, PlaneSelector, SmoothRamp, TractionLoad,
                                           VelocityLoad)
 from gdem_fracture.stable_dt import stable_time_step
 from helpers_systems import box_mesh, continuum, particles

@@ -5,7 +5,7 @@ import json
 import numpy as np
 
 from gdem_fracture.run import _quasi_static_check, run_scenario
-from gdem_fracture.scenario.model import ModelSpec
+from gdem_fracture.scene import ModelSpec
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]

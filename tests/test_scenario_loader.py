@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from gdem_fracture.errors import InputError
 from gdem_fracture.scenario import load_scenario, parse_scenario
-from gdem_fracture.scenario.model import (
+from gdem_fracture.scene import (
     BoxSelector,
     Constant,
     GroupSelector,

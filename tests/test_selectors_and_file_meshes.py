@@ -8,7 +8,7 @@ from gdem_fracture.mesh.box import structured_box
 from gdem_fracture.mesh.checks import boundary_faces
 from gdem_fracture.mesh.tet_mesh import PhysicalGroup
 from gdem_fracture.run import run_scenario
-from gdem_fracture.scenario.model import BoxSelector, GroupSelector, PlaneSelector
+from gdem_fracture.scene import BoxSelector, GroupSelector, PlaneSelector
 from gdem_fracture.selectors import face_mask, point_mask
 
 

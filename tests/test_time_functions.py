@@ -8,7 +8,7 @@ from scipy.integrate import quad
 from gdem_fracture.errors import InputError
 from gdem_fracture.loads.time_functions import (
     P7_COEFFS_SI, THESIS_AREA, load_table_csv, make_time_function, p7)
-from gdem_fracture.scenario.model import Constant, HalfSine, SmoothRamp, Table, ThesisPulse
+from gdem_fracture.scene import Constant, HalfSine, SmoothRamp, Table, ThesisPulse
 
 A = 3.14e-4  # m^2, pi_approx * 100 mm^2
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from gdem_fracture.errors import InputError
 from gdem_fracture.loads.time_functions import TimeFunction, make_time_function
-from gdem_fracture.scenario.model import TractionLoad, VelocityLoad
+from gdem_fracture.scene import TractionLoad, VelocityLoad
 from gdem_fracture.selectors import describe, face_mask, point_mask
 
 

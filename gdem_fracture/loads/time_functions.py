@@ -1,7 +1,7 @@
 """Vectorised time functions of loads (the ``time_function`` of a scenario load).
 
 ``make_time_function(spec)`` turns a scenario spec (``ThesisPulse``, ``HalfSine``,
-``Table``, ``Constant``, ``SmoothRamp`` from :mod:`gdem_fracture.scenario.model`) into a
+``Table``, ``Constant``, ``SmoothRamp`` from :mod:`gdem_fracture.scene`) into a
 :class:`TimeFunction`:
 
 * ``f(t)`` -- value at times ``t`` (s; any shape), float64 array of the same shape
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from gdem_fracture.errors import InputError
-from gdem_fracture.scenario.model import Constant, HalfSine, SmoothRamp, Table, ThesisPulse
+from gdem_fracture.scene import Constant, HalfSine, SmoothRamp, Table, ThesisPulse
 
 # ----------------------------------------------------------------------------- thesis pulse data
 #: P7 coefficients (N), highest power first, P7(t) with t in s (thesis input file, EK3).

@@ -13,7 +13,12 @@ from gdem_fracture.mesh.reader import read_mesh
 from gdem_fracture.mesh.rod import build_rod
 from gdem_fracture.mesh.tet_mesh import PhysicalGroup, TetMesh
 
+# the built-in generators besides the rod: [mesh] generator name -> (module, function)
+MESH_BUILDERS = {"notched_beam": ("gdem_fracture.mesh.beams", "build_notched_beam"),
+                 "dcb": ("gdem_fracture.mesh.beams", "build_dcb")}
+
 __all__ = [
+    "MESH_BUILDERS",
     "FACE_NODES",
     "PhysicalGroup",
     "TetMesh",

@@ -1,4 +1,4 @@
-"""Scenario files: typed specs (:mod:`.model`), TOML loading and validation (:mod:`.loader`)."""
+"""Scenario files: TOML loading and validation (:mod:`.loader`)."""
 from gdem_fracture.scenario.loader import load_scenario, parse_scenario
 
 __all__ = ["load_scenario", "parse_scenario"]

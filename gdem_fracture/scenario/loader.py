@@ -1,4 +1,4 @@
-"""Load and validate scenario TOML files into :class:`gdem_fracture.scenario.model.Scenario`.
+"""Load and validate scenario TOML files into :class:`gdem_fracture.scene.Scenario`.
 
 Scenario files are data: they are read with :mod:`tomllib` and checked against
 the schema below; nothing in them is ever evaluated. Every problem is an
@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Iterable
 
 from gdem_fracture.errors import InputError
-from gdem_fracture.scenario.model import (
+from gdem_fracture.scene import (
     BondSpec,
     Gauge,
     FailureSpec,
@@ -73,8 +73,7 @@ MESH_ROD = ("length", "diameter", "n_tets", "element_size", "optimize")
 MESH_FILE = ("file", "scale", "fix_orientation")
 # built-in geometry builders: generator name -> (module, function); their keyword arguments
 # are the [mesh] keys (numbers in m, integers, booleans), read from the function signature
-MESH_BUILDERS = {"notched_beam": ("gdem_fracture.mesh.beams", "build_notched_beam"),
-                 "dcb": ("gdem_fracture.mesh.beams", "build_dcb")}
+from gdem_fracture.mesh import MESH_BUILDERS  # noqa: E402  (generator name -> (module, function))
 
 
 def _builder_keys(generator: str) -> dict:

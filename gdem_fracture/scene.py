@@ -1,4 +1,4 @@
-"""Typed, validated scenario objects (what a scenario TOML file turns into).
+"""The engine's value types: a scene (mesh, material, model, bond, loads, time, output) and its parts.
 
 All values are SI: m, kg, s, Pa, N. The loader (``gdem_fracture.scenario.loader``)
 builds these from a TOML document and rejects anything else at load time.
