@@ -5,6 +5,7 @@ Every law is one module exposing ``LAW``, a :class:`constitutive.law.TractionSep
 """
 from __future__ import annotations
 
+from constitutive.errors import LawError
 from constitutive.law import Parameter, StateVariable, TractionSeparationLaw
 from constitutive import (bilinear, elastoplastic, exponential, exponential_softening, linear_elastic,
                           linear_softening, petersson_bilinear)
@@ -18,58 +19,55 @@ REGISTRY: dict[str, TractionSeparationLaw] = {
 def get_law(name: str) -> TractionSeparationLaw:
     from difflib import get_close_matches
 
-    from gdem_fracture.errors import InputError
-
     if name not in REGISTRY:
         near = get_close_matches(name, list(REGISTRY), n=1)
         hint = f"did you mean '{near[0]}'?" if near else f"known laws: {', '.join(sorted(REGISTRY))}"
-        raise InputError(f"unknown bond law '{name}'", hint)
+        raise LawError(f"unknown bond law '{name}'", hint)
     return REGISTRY[name]
 
 
 def load_user_law(path, base_dir=None) -> TractionSeparationLaw:
     """Import a user's law file (scenario: ``[bond] law = "file:path/to/my_law.py"``) and return
     its ``LAW``. A relative ``path`` is taken from ``base_dir`` (the scenario's folder) if given.
-    InputError for a missing file, a file that fails to import, no LAW or a LAW of the wrong type."""
+    LawError for a missing file, a file that fails to import, no LAW or a LAW of the wrong type."""
     import sys
     from pathlib import Path
 
-    from gdem_fracture.errors import InputError
-    from gdem_fracture.kernels.law_import import _stable_hash, import_module_from_file
+    from constitutive.plugin import import_module_from_file, stable_hash
 
     p = Path(path)
     if not p.is_absolute() and base_dir is not None:
         p = Path(base_dir) / p
     if not p.is_file():
-        raise InputError(
+        raise LawError(
             f"user bond law file '{path}' not found (looked for {p.resolve()})",
             "give the path of a Python file that defines LAW, relative to the scenario file, "
             "e.g. law = \"file:laws/my_law.py\"",
         )
     if p.suffix != ".py":
-        raise InputError(f"user bond law file '{path}' is not a Python file", "name a .py file that defines LAW")
+        raise LawError(f"user bond law file '{path}' is not a Python file", "name a .py file that defines LAW")
     p = p.resolve()
-    name = f"gdem_user_{p.stem}_{_stable_hash(str(p))}"
+    name = f"gdem_user_{p.stem}_{stable_hash(str(p))}"
     try:
         module = import_module_from_file(p, name)
     except Exception as e:  # the user's file: report it as input, not as an engine bug
         sys.modules.pop(name, None)
-        raise InputError(
+        raise LawError(
             f"user bond law file '{path}' failed to import: {type(e).__name__}: {e}",
             "fix the file (start from constitutive/templates/user_law_template.py; see docs/howto-user-law.md)",
         ) from e
     law = getattr(module, "LAW", None)
     if law is None:
-        raise InputError(
+        raise LawError(
             f"user bond law file '{path}' defines no LAW",
             "end the file with LAW = TractionSeparationLaw(...) (see docs/howto-user-law.md)",
         )
     if not isinstance(law, TractionSeparationLaw):
-        raise InputError(
+        raise LawError(
             f"user bond law file '{path}': LAW is a {type(law).__name__}, not a TractionSeparationLaw",
             "declare LAW = TractionSeparationLaw(...) from constitutive.law",
         )
     return law
 
 
-__all__ = ["Parameter", "StateVariable", "TractionSeparationLaw", "REGISTRY", "get_law", "load_user_law"]
+__all__ = ["LawError", "Parameter", "StateVariable", "TractionSeparationLaw", "REGISTRY", "get_law", "load_user_law"]

@@ -36,8 +36,8 @@ Compos. Struct. 92 (2010) 1857-1864; M.L. Benzeggagh, M. Kenane, Compos. Sci. Te
 """
 import math
 
+from constitutive.errors import LawError
 from constitutive.law import Parameter, StateVariable, TractionSeparationLaw
-from gdem_fracture.errors import InputError
 
 
 def traction(dn, ds1, ds2, stiffness, strength_normal, strength_shear, G_Ic, G_IIc, bk_eta,
@@ -97,7 +97,7 @@ def _check(p):
     for strength, g in (("strength_normal", "G_Ic"), ("strength_shear", "G_IIc")):
         if 2.0 * K * p[g] <= p[strength] ** 2:
             kmin = p[strength] ** 2 / (2.0 * p[g])
-            raise InputError(
+            raise LawError(
                 f"bond law 'bilinear': stiffness {K:g} N/m^3 is too low for {strength} = {p[strength]:g} Pa "
                 f"and {g} = {p[g]:g} J/m^2 (the softening branch would snap back: final opening < onset opening)",
                 f"use stiffness > {strength}^2 / (2 {g}) = {kmin:g} N/m^3 (in practice 10-100 times more)",

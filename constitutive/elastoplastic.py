@@ -35,8 +35,8 @@ Inelasticity (1998), ch. 3.
 """
 import math
 
+from constitutive.errors import LawError
 from constitutive.law import Parameter, StateVariable, TractionSeparationLaw
-from gdem_fracture.errors import InputError
 
 
 def traction(dn, ds1, ds2, stiffness, yield_strength, peak_strength, kappa_peak, kappa_ultimate, beta,
@@ -146,19 +146,19 @@ def _check(p):
     """peak >= yield strength, kappa_ultimate > kappa_peak, stiffness > max(1, beta^2) peak / (kappa_u - kappa_p)."""
     name = "bond law 'elastoplastic'"
     if p["peak_strength"] < p["yield_strength"]:
-        raise InputError(f"{name}: peak_strength {p['peak_strength']:g} Pa is below yield_strength {p['yield_strength']:g} Pa",
-                         "give peak_strength >= yield_strength (equal: perfectly plastic up to kappa_peak)")
+        raise LawError(f"{name}: peak_strength {p['peak_strength']:g} Pa is below yield_strength {p['yield_strength']:g} Pa",
+                       "give peak_strength >= yield_strength (equal: perfectly plastic up to kappa_peak)")
     if p["kappa_peak"] == 0.0 and p["peak_strength"] != p["yield_strength"]:
-        raise InputError(f"{name}: kappa_peak = 0 (softening from the start) needs peak_strength = yield_strength",
-                         "set peak_strength = yield_strength, or give kappa_peak > 0 for hardening")
+        raise LawError(f"{name}: kappa_peak = 0 (softening from the start) needs peak_strength = yield_strength",
+                       "set peak_strength = yield_strength, or give kappa_peak > 0 for hardening")
     if p["kappa_ultimate"] <= p["kappa_peak"]:
-        raise InputError(f"{name}: kappa_ultimate {p['kappa_ultimate']:g} m must exceed kappa_peak {p['kappa_peak']:g} m",
-                         "give kappa_ultimate > kappa_peak (the plastic opening at which the strength reaches zero)")
+        raise LawError(f"{name}: kappa_ultimate {p['kappa_ultimate']:g} m must exceed kappa_peak {p['kappa_peak']:g} m",
+                       "give kappa_ultimate > kappa_peak (the plastic opening at which the strength reaches zero)")
     h = p["peak_strength"] / (p["kappa_ultimate"] - p["kappa_peak"]) * max(1.0, p["beta"] ** 2)
     if p["stiffness"] <= h:
-        raise InputError(f"{name}: softening modulus {h:g} N/m^3 is not below the stiffness {p['stiffness']:g} N/m^3 "
-                         "(the return mapping would not be unique: snap-back at the point)",
-                         f"use stiffness > {h:g} N/m^3 or a larger kappa_ultimate")
+        raise LawError(f"{name}: softening modulus {h:g} N/m^3 is not below the stiffness {p['stiffness']:g} N/m^3 "
+                       "(the return mapping would not be unique: snap-back at the point)",
+                       f"use stiffness > {h:g} N/m^3 or a larger kappa_ultimate")
 
 
 LAW = TractionSeparationLaw(

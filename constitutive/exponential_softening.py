@@ -25,8 +25,8 @@ import math
 
 from constitutive.effective_opening import (elastic_stiffness, mixed_mode_fracture_energy, mixed_mode_parameters,
                                             secant_state)
+from constitutive.errors import LawError
 from constitutive.law import Parameter, TractionSeparationLaw
-from gdem_fracture.errors import InputError
 
 
 def traction(dn, ds1, ds2, sigma_c, G_c, residual_ratio, beta, kappa, stiffness, penalty, damage, dissipated):
@@ -117,7 +117,7 @@ def _fracture_energy(p, n, s1, s2):
 def _check(p):
     d0 = p["sigma_c"] / p["stiffness"]
     if d0 >= p["G_c"] / p["sigma_c"]:
-        raise InputError(
+        raise LawError(
             f"bond law 'exponential_softening': the elastic branch ends at sigma_c / stiffness = {d0:g} m, "
             f"too close to the softening length G_c / sigma_c = {p['G_c'] / p['sigma_c']:g} m",
             f"use stiffness > 10 sigma_c^2 / G_c = {10 * p['sigma_c'] ** 2 / p['G_c']:g} N/m^3 "

@@ -20,8 +20,8 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
+from constitutive.errors import LawError
 from constitutive.law import Parameter, TractionSeparationLaw
-from gdem_fracture.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -47,25 +47,25 @@ class FailureCriterion:
                 near = get_close_matches(key, list(known), n=1)
                 hint = f"did you mean '{near[0]}'?" if near else (
                     f"valid parameters: {', '.join(known)}" if known else "this criterion takes no parameters")
-                raise InputError(f"failure criterion '{self.name}' has no parameter '{key}'", hint)
+                raise LawError(f"failure criterion '{self.name}' has no parameter '{key}'", hint)
         values = {}
         for p in self.parameters:
             if p.name in given:
                 try:
                     values[p.name] = p.validate(given[p.name], self.name)
-                except InputError as e:  # Parameter words its messages for laws
-                    raise InputError(e.problem.replace("bond law '", "failure criterion '", 1), e.fix) from None
+                except LawError as e:  # Parameter words its messages for laws
+                    raise LawError(e.problem.replace("bond law '", "failure criterion '", 1), e.fix) from None
             elif p.default is not None:
                 values[p.name] = p.default
             else:
-                raise InputError(f"failure criterion '{self.name}' needs parameter '{p.name}' ({p.meaning}, {p.unit})",
-                                 f"add {p.name} = <value> to the failure criterion")
+                raise LawError(f"failure criterion '{self.name}' needs parameter '{p.name}' ({p.meaning}, {p.unit})",
+                               f"add {p.name} = <value> to the failure criterion")
         return values
 
     def check_law(self, law: TractionSeparationLaw) -> None:
-        """InputError when this criterion cannot be used with ``law``."""
+        """LawError when this criterion cannot be used with ``law``."""
         if self.needs_damage and not law.damage_state:
-            raise InputError(
+            raise LawError(
                 f"failure criterion '{self.name}' reads the law's damage, but bond law '{law.name}' has none",
                 "use critical_opening, critical_normal_opening, maximum_traction or energy with this law",
             )
@@ -147,7 +147,7 @@ def get_criterion(name: str) -> FailureCriterion:
 
         near = get_close_matches(name, list(REGISTRY_CRITERIA), n=1)
         hint = f"did you mean '{near[0]}'?" if near else f"known criteria: {', '.join(sorted(REGISTRY_CRITERIA))}"
-        raise InputError(f"unknown failure criterion '{name}'", hint)
+        raise LawError(f"unknown failure criterion '{name}'", hint)
     return REGISTRY_CRITERIA[name]
 
 

@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Callable
 
-from gdem_fracture.errors import InputError
+from constitutive.errors import LawError
 
 
 @dataclass(frozen=True)
@@ -42,14 +42,14 @@ class Parameter:
 
     def validate(self, value, law_name: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(
+            raise LawError(
                 f"bond law '{law_name}' parameter '{self.name}' must be a number in {self.unit}, got {value!r}",
                 f"write e.g. {self.name} = 1.0e3",
             )
         v = float(value)
         lo_ok = v >= self.minimum if self.minimum_inclusive else v > self.minimum
         if not (math.isfinite(v) and lo_ok and v <= self.maximum):
-            raise InputError(
+            raise LawError(
                 f"bond law '{law_name}' parameter '{self.name}' = {v:g} {self.unit} is out of range {self.range_text()}",
                 f"give {self.meaning} a value in {self.range_text()}",
             )
@@ -100,11 +100,16 @@ class TractionSeparationLaw:
     # (t_i = g(|opening|, state) * opening_i, e.g. the isotropic linear bond): the
     # kernel may then evaluate it in global axes and skip building the bond frame.
     frame_free: bool = False
+    # True when the traction is linear in the opening with the declared elastic stiffness,
+    # t_n = k_n dn and t_s = k_t ds, and no history: with k_n = k_t (and no per-bond fields,
+    # failure or contact) the engine may run the fused linear step instead of the law's own
+    # bond loop. The engine checks the claim on the law's own traction before relying on it.
+    linear: bool = False
     energy: Callable | None = None
     damage_state: str = ""
     quadrature: str = "consistent"
     # Optional (added for the softening laws): a check of the parameters *together*
-    # (dict -> None, raises InputError), e.g. "the stiffness is too low for this G_c: the law
+    # (dict -> None, raises LawError), e.g. "the stiffness is too low for this G_c: the law
     # would snap back"; called by parameter_values after each value passed its own range.
     check_parameters: Callable[[dict], None] | None = None
     # Optional: the closed-form energy per unit area (J/m^2) that a monotonic, proportional
@@ -130,6 +135,8 @@ class TractionSeparationLaw:
             raise TypeError(f"law '{self.name}' has history variables and must declare energy()")
         if self.damage_state and self.damage_state not in self.state_names:
             raise TypeError(f"law '{self.name}': damage_state '{self.damage_state}' is not a state variable")
+        if self.linear and self.state:
+            raise TypeError(f"law '{self.name}' declares linear = True but has history variables")
         if self.quadrature not in ("consistent", "lumped"):
             raise TypeError(f"law '{self.name}': quadrature must be 'consistent' or 'lumped'")
 
@@ -142,7 +149,7 @@ class TractionSeparationLaw:
 
                 near = get_close_matches(key, list(known), n=1)
                 hint = f"did you mean '{near[0]}'?" if near else f"valid parameters: {', '.join(known)}"
-                raise InputError(f"bond law '{self.name}' has no parameter '{key}'", hint)
+                raise LawError(f"bond law '{self.name}' has no parameter '{key}'", hint)
         values = {}
         for p in self.parameters:
             if p.name in given:
@@ -150,7 +157,7 @@ class TractionSeparationLaw:
             elif p.default is not None:
                 values[p.name] = p.default
             else:
-                raise InputError(
+                raise LawError(
                     f"bond law '{self.name}' needs parameter '{p.name}' ({p.meaning}, {p.unit})",
                     f"add {p.name} = <value> to the [bond] section",
                 )

@@ -25,4 +25,5 @@ LAW = TractionSeparationLaw(
     elastic_stiffness=lambda p: (p["stiffness"], p["stiffness"]),
     reference="B. Er, MSc thesis, ITU 2013, section 3.1.1",
     frame_free=True,
+    linear=True,
 )

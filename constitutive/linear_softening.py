@@ -37,8 +37,8 @@ import math
 
 from constitutive.effective_opening import (elastic_stiffness, mixed_mode_fracture_energy, mixed_mode_parameters,
                                             secant_state)
+from constitutive.errors import LawError
 from constitutive.law import Parameter, TractionSeparationLaw
-from gdem_fracture.errors import InputError
 
 
 def traction(dn, ds1, ds2, sigma_c, delta_c, beta, kappa, stiffness, penalty, damage, dissipated):
@@ -100,7 +100,7 @@ def _check(p):
     """sigma_c / stiffness < delta_c (the elastic branch ends before the critical opening)."""
     d0 = p["sigma_c"] / p["stiffness"]
     if d0 >= p["delta_c"]:
-        raise InputError(
+        raise LawError(
             f"bond law 'linear_softening': the elastic branch ends at sigma_c / stiffness = {d0:g} m, "
             f"beyond delta_c = {p['delta_c']:g} m",
             f"use stiffness > sigma_c / delta_c = {p['sigma_c'] / p['delta_c']:g} N/m^3 (in practice 10-100 times more)",

@@ -30,8 +30,8 @@ import math
 
 from constitutive.effective_opening import (elastic_stiffness, mixed_mode_fracture_energy, mixed_mode_parameters,
                                             secant_state)
+from constitutive.errors import LawError
 from constitutive.law import Parameter, TractionSeparationLaw
-from gdem_fracture.errors import InputError
 
 
 def traction(dn, ds1, ds2, sigma_c, G_c, kink_stress_ratio, kink_opening_ratio, beta, kappa, stiffness,
@@ -131,14 +131,14 @@ def _check(p):
     """The elastic branch ends before the softening does; the kink leaves area for the tail."""
     d0 = p["sigma_c"] / p["stiffness"]
     if d0 >= p["G_c"] / p["sigma_c"]:
-        raise InputError(
+        raise LawError(
             f"bond law 'petersson_bilinear': the elastic branch ends at sigma_c / stiffness = {d0:g} m, "
             f"too close to the softening length G_c / sigma_c = {p['G_c'] / p['sigma_c']:g} m",
             f"use stiffness > 10 sigma_c^2 / G_c = {10 * p['sigma_c'] ** 2 / p['G_c']:g} N/m^3 "
             "(in practice 50-100 E / element size)",
         )
     if 0.5 * (1.0 + p["kink_stress_ratio"]) * p["kink_opening_ratio"] >= 1.0:
-        raise InputError(
+        raise LawError(
             "bond law 'petersson_bilinear': the first branch alone holds the whole fracture energy "
             f"((1 + kink_stress_ratio) kink_opening_ratio / 2 = "
             f"{0.5 * (1.0 + p['kink_stress_ratio']) * p['kink_opening_ratio']:g} >= 1)",

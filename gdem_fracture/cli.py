@@ -1,13 +1,14 @@
 """The ``gdem`` command.
 
-    gdem run SCENARIO.toml [--set section.key=value ...] [--out DIR] [--no-progress] [--debug]
-    gdem run --resume DIR                   (continue a killed run from its checkpoint)
+    gdem run SCENARIO.toml [--set section.key=value ...] [--out DIR] [--overwrite] [--no-progress] [--debug]
+    gdem run --resume DIR [--set time.end=...]   (continue a stopped run from its checkpoint)
     gdem check SCENARIO.toml [--set ...]
     gdem study STUDY.toml [--quick] [--out DIR] [--reuse]   (the thesis reproduction study, issue 3)
     gdem advise SCENARIO.toml [--target-softening 0.005] [--set ...]
 
 Exit codes: 0 success, 2 bad input (one line, no traceback; --debug shows it),
-3 run stopped as unstable (results written so far are kept).
+3 run stopped as unstable (results written so far are kept), 130 interrupted by SIGINT (Ctrl-C),
+143 stopped by SIGTERM (results, summary and a checkpoint kept: continue with --resume DIR).
 """
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ import traceback
 
 from pathlib import Path
 
-from gdem_fracture.errors import EXIT_OK, GdemError, InputError
+from constitutive.errors import LawError
+from gdem_fracture.errors import EXIT_OK, GdemError, InputError, as_gdem_error
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -33,7 +35,10 @@ def _parser() -> argparse.ArgumentParser:
             c.add_argument("--out", default=None, help="output folder (default results/<scenario name>)")
             c.add_argument("--no-progress", action="store_true", help="no progress bar")
             c.add_argument("--resume", metavar="DIR", default=None,
-                           help="continue the run whose results are in DIR from its last checkpoint")
+                           help="continue the run whose results are in DIR from its last checkpoint "
+                           "(--set may then only extend time.end or change output/checkpoint intervals)")
+            c.add_argument("--overwrite", action="store_true",
+                           help="replace the results of an earlier run in the --out folder (fields/ included)")
     c = sub.add_parser("study", help="run a study file (e.g. scenarios/thesis_study.toml) and write its report")
     c.add_argument("study", help="study TOML file")
     c.add_argument("--quick", action="store_true", help="run the study's quick variant ([study] quick)")
@@ -96,6 +101,22 @@ def _check(args) -> int:
     return EXIT_OK
 
 
+def _run(args) -> int:
+    """gdem run: exactly the Python API's Simulation.from_toml(...).run(...) (or Simulation.resume)."""
+    from gdem_fracture.api import Simulation
+
+    if args.resume is None and args.scenario is None:
+        raise InputError("gdem run needs a scenario file or --resume DIR",
+                         "write gdem run SCENARIO.toml, or gdem run --resume RESULTS_DIR")
+    if args.resume is not None:
+        sim, out = Simulation.resume(args.resume, args.overrides), Path(args.resume)
+    else:
+        sim = Simulation.from_toml(args.scenario, args.overrides)
+        out = Path(args.out) if args.out else Path("results") / sim.scene.name
+    sim.run(progress=False if args.no_progress else None, out=out, log=print, overwrite=args.overwrite)
+    return EXIT_OK
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -105,20 +126,18 @@ def main(argv=None) -> int:
             return _study(args)
         if args.command == "advise":
             return _advise(args)
-        from gdem_fracture.run import run_scenario
-
-        if args.resume is None and args.scenario is None:
-            raise InputError("gdem run needs a scenario file or --resume DIR",
-                             "write gdem run SCENARIO.toml, or gdem run --resume RESULTS_DIR")
-        run_scenario(args.scenario, args.overrides, out=args.out,
-                     progress=False if args.no_progress else None,
-                     resume=Path(args.resume) if args.resume else None)
-        return EXIT_OK
-    except GdemError as exc:
+        return _run(args)
+    except (GdemError, LawError) as exc:  # a law error (constitutive's own type) is an input error
         if args.debug:
             traceback.print_exc()
+        exc = as_gdem_error(exc)
         print(f"gdem: error: {exc.one_line()}", file=sys.stderr)
         return exc.exit_code
+    except KeyboardInterrupt:  # Ctrl-C before a run started (a run itself turns it into RunInterrupted)
+        if args.debug:
+            traceback.print_exc()
+        print("gdem: interrupted (Ctrl-C) before anything was written.", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

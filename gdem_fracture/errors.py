@@ -9,6 +9,11 @@ Two kinds of failure end a run with a readable message and no traceback:
   CLI keeps everything written so far, prints where and when it went wrong and
   exits with code 3.
 
+The laws package (``constitutive``) imports nothing from the engine and raises its own
+``constitutive.errors.LawError`` (same ``problem``/``fix``, same one-line wording);
+:func:`as_gdem_error` turns it into an :class:`InputError` at the engine's boundary (the
+scenario loader, the CLI).
+
 Anything else is a bug in the engine and keeps its traceback.
 """
 from __future__ import annotations
@@ -29,9 +34,9 @@ class GdemError(Exception):
         super().__init__(self.one_line())
 
     def one_line(self) -> str:
-        stop = "" if self.problem.endswith(("?", "!")) else "."
-        text = f"{self.problem}{stop} Fix: {self.fix}." if self.fix else f"{self.problem}{stop}"
-        return " ".join(text.split())  # always one line
+        from constitutive.errors import one_line  # the one wording, shared with the laws' LawError
+
+        return one_line(self.problem, self.fix)  # "<problem>. Fix: <fix>." on one line
 
 
 class InputError(GdemError):
@@ -49,3 +54,16 @@ class UnstableRunError(GdemError):
         self.time = time
         self.step = step
         super().__init__(problem, fix)
+
+
+def as_gdem_error(exc: BaseException) -> GdemError | None:
+    """The engine's error for ``exc``: a :class:`GdemError` as it is; a law error of the laws
+    package (``constitutive.errors.LawError``) as an :class:`InputError` with the same problem
+    and fix (so the same one line, exit code 2); None for anything else (a bug: keep its traceback)."""
+    if isinstance(exc, GdemError):
+        return exc
+    from constitutive.errors import LawError  # (imported here: importing the errors stays cheap)
+
+    if isinstance(exc, LawError):
+        return InputError(exc.problem, exc.fix)
+    return None

@@ -15,13 +15,11 @@ from gdem_fracture.systems import ContinuumSystem, Failure, ParticleSystem
 
 
 def build_mesh(scenario: Scenario) -> TetMesh:
+    """The scenario's mesh, checked and ordered. A generated one (the rod, MESH_BUILDERS) comes
+    from the mesh cache when the same generator ran with the same parameters before
+    (gdem_fracture.mesh.cache: bitwise the same mesh, no gmsh); a mesh file is read."""
     spec = scenario.mesh
-    if spec.generator == "rod":
-        from gdem_fracture.mesh.rod import build_rod
-
-        mesh = build_rod(length=spec.length, diameter=spec.diameter, n_tets=spec.n_tets,
-                         element_size=spec.element_size, optimize=spec.optimize, exact_volume=False)
-    elif spec.generator == "file":
+    if spec.generator == "file":
         from gdem_fracture.mesh.reader import read_mesh
 
         mesh = read_mesh(spec.file, scale=spec.scale, fix_orientation=spec.fix_orientation)
@@ -29,9 +27,17 @@ def build_mesh(scenario: Scenario) -> TetMesh:
         import importlib
 
         from gdem_fracture.mesh import MESH_BUILDERS
+        from gdem_fracture.mesh.cache import cached_mesh
 
-        module, fn = MESH_BUILDERS[spec.generator]
-        mesh = getattr(importlib.import_module(module), fn)(**spec.builder_args)
+        if spec.generator == "rod":
+            module, fn = "gdem_fracture.mesh.rod", "build_rod"
+            kwargs = dict(length=spec.length, diameter=spec.diameter, n_tets=spec.n_tets,
+                          element_size=spec.element_size, optimize=spec.optimize, exact_volume=False)
+        else:
+            module, fn = MESH_BUILDERS[spec.generator]
+            kwargs = dict(spec.builder_args)
+        mesh = cached_mesh(spec.generator, f"{module}.{fn}", kwargs,
+                           lambda: getattr(importlib.import_module(module), fn)(**kwargs))
     check_mesh(mesh)
     mesh, _ = sort_tets(mesh, spec.sort_axis)
     return mesh
@@ -46,6 +52,8 @@ class Model:
 
 def bond_law(scenario: Scenario):
     b = scenario.bond
+    if not isinstance(b.law, str):  # a law object given from Python (gdem_fracture.api)
+        return b.law
     return constitutive.load_user_law(str(b.law_file)) if b.law_file else constitutive.get_law(b.law)
 
 
@@ -61,6 +69,32 @@ def draw_field(field: RandomField, parameter, n: int) -> np.ndarray:
     lo = parameter.minimum if np.isfinite(parameter.minimum) else -np.inf
     floor = np.nextafter(lo, np.inf) if not parameter.minimum_inclusive else lo
     return np.clip(values, floor, parameter.maximum)
+
+
+def region_parameters(regions, mesh: TetMesh, params: dict) -> dict:
+    """``params`` with each [[bond.regions]] entry's parameters on its bonds (per-bond (n_bonds,)
+    arrays in the face_adjacency order, like random fields); later regions override earlier ones."""
+    from gdem_fracture.errors import InputError
+    from gdem_fracture.mesh.checks import FACE_NODES, face_adjacency
+    from gdem_fracture.selectors import describe, face_mask
+
+    pairs, faces = face_adjacency(mesh.tets)
+    triplets = mesh.tets[pairs[:, 0][:, None], FACE_NODES[faces[:, 0]]]
+    params = dict(params)
+    for i, region in enumerate(regions):
+        on = face_mask(mesh, triplets, region.faces)
+        if region.outside:
+            on = ~on
+        if not on.any():
+            label = f" '{region.name}'" if region.name else ""
+            where = "every interior face is inside" if region.outside else "selects no interior face"
+            raise InputError(f"[bond] regions.{i}{label} ({'outside ' if region.outside else ''}"
+                             f"{describe(region.faces)}): {where}",
+                             "select interior faces (a face is taken when all 3 of its nodes are selected)")
+        for name, value in region.parameters.items():
+            base = np.broadcast_to(np.asarray(params[name], dtype=np.float64), on.shape)
+            params[name] = np.where(on, float(value), base)
+    return params
 
 
 def build_system(scenario: Scenario, mesh: TetMesh, kind: str | None = None):
@@ -84,6 +118,8 @@ def build_system(scenario: Scenario, mesh: TetMesh, kind: str | None = None):
         declared = {p.name: p for p in law.parameters}
         for name, field in scenario.bond.fields.items():
             params[name] = draw_field(field, declared[name], n_bonds)
+    if scenario.bond.regions:
+        params = region_parameters(scenario.bond.regions, mesh, params)
     unbonded = None
     if scenario.bond.unbonded is not None:
         from gdem_fracture.mesh.checks import FACE_NODES, face_adjacency
@@ -102,7 +138,13 @@ def build_system(scenario: Scenario, mesh: TetMesh, kind: str | None = None):
                           unbonded=unbonded)
 
 
-def build_model(scenario: Scenario) -> Model:
-    mesh = build_mesh(scenario)
+def build_model(scenario: Scenario, mesh: TetMesh | None = None) -> Model:
+    """The scenario's system on its own mesh, or on ``mesh`` (a TetMesh given from Python: it is
+    checked and ordered here as a generated one is)."""
+    if mesh is None:
+        mesh = build_mesh(scenario)
+    else:
+        check_mesh(mesh)
+        mesh, _ = sort_tets(mesh, scenario.mesh.sort_axis)
     quality = mesh_quality(mesh)
     return Model(mesh=mesh, quality=quality, system=build_system(scenario, mesh))

@@ -1,4 +1,5 @@
-"""Run a scenario end to end: build, choose the step, integrate, record, compare, report."""
+"""One run end to end: build, choose the step, integrate, record, compare, report (the driver
+behind :class:`gdem_fracture.api.Simulation`)."""
 from __future__ import annotations
 
 import json
@@ -10,16 +11,17 @@ import numpy as np
 
 import gdem_fracture
 from gdem_fracture.errors import GdemError, InputError, UnstableRunError
+from gdem_fracture.interrupts import RunInterrupted
 from gdem_fracture.integrator import ExplicitIntegrator
 from gdem_fracture.loads.nodal import resolve_loads
 from gdem_fracture.model_builder import build_model
-from gdem_fracture.checkpoint import read_checkpoint, restore, write_checkpoint
+from gdem_fracture.checkpoint import restore, write_checkpoint
 from gdem_fracture.output.results_file import ENERGY_NAMES, ResultsFile, write_field_snapshot
 from gdem_fracture.systems import DELETION_FIELDS
 from gdem_fracture.output.xdmf import write_xdmf
 from gdem_fracture.reference.comparison import compare_with_reference, momentum_errors
+from gdem_fracture.report.fracture import fracture_summary
 from gdem_fracture.sampling import section_average_matrix
-from gdem_fracture.scenario import load_scenario, parse_scenario
 from gdem_fracture.scene import Scenario
 from gdem_fracture.stable_dt import StableStep, mass_scaling, stable_time_step
 
@@ -58,25 +60,71 @@ def prepare_output_dir(out: Path) -> Path:
 
 def run_scenario(path=None, overrides=(), out=None, progress: bool | None = None, log=print,
                  resume: Path | None = None, stop_after_outputs: int | None = None) -> dict:
-    """Run the scenario file ``path`` (or continue the run in folder ``resume``).
+    """Run the scenario file ``path`` (or continue the run in folder ``resume``); the summary dict.
 
-    Returns the summary dict (also written to out/summary.json). ``stop_after_outputs``
-    ends the run early after that many output steps (for tests of resuming).
+    A thin front-end over :class:`gdem_fracture.api.Simulation` (what ``gdem run`` calls).
     """
-    t_wall0 = time.perf_counter()
-    ckpt = None
+    from gdem_fracture.api import Simulation
+
     if resume is not None:
+        sim = Simulation.resume(resume, overrides)
         out = Path(resume)
-        ckpt = read_checkpoint(out)
-        source = Path(ckpt["scenario_source"]) if ckpt["scenario_source"] else out / "scenario.toml"
-        scenario = parse_scenario(ckpt["scenario_document"], source.parent, source=source)
-        log(f"resuming {scenario.name} from {out / 'checkpoint.h5'} at t = {ckpt['time']:.6g} s "
-            f"(step {int(ckpt['step'])})")
     else:
-        scenario = load_scenario(path, overrides)
-        out = Path(out) if out else Path("results") / scenario.name
+        sim = Simulation.from_toml(path, overrides)
+        out = Path(out) if out else Path("results") / sim.scene.name
+    return sim.run(progress=progress, out=out, log=log, stop_after_outputs=stop_after_outputs).summary
+
+
+def execute(scenario: Scenario, out, *, mesh=None, checkpoint: dict | None = None, progress: bool | None = None,
+            log=print, stop_after_outputs: int | None = None, overwrite: bool = False) -> dict:
+    """Build, choose the step, integrate, record, compare and report one run into folder ``out``.
+
+    ``mesh``: a TetMesh given from Python (else the scenario's mesh is built); ``checkpoint``:
+    a checkpoint read from ``out`` to continue from. Returns the summary dict (also written to
+    out/summary.json). ``stop_after_outputs`` ends the run early after that many output steps
+    (for tests of resuming). ``wall_time_s`` covers everything from here to the summary,
+    plots included.
+
+    The folder is claimed for this run (a lock; a folder holding another run's results is
+    refused unless ``overwrite``), and SIGINT / SIGTERM end the run cleanly at the next output
+    step: a final checkpoint, a readable results.h5 and summary.json with status
+    "interrupted", then :class:`~gdem_fracture.interrupts.RunInterrupted` (exit code 130 / 143).
+    """
+    from gdem_fracture.interrupts import InterruptGuard
+    from gdem_fracture.output.run_folder import claim
+
     out = prepare_output_dir(out)
-    model = build_model(scenario)
+    fix = f"results so far are in {out}; continue with gdem run --resume {out}"
+    with claim(out, overwrite=overwrite, resume=checkpoint is not None), \
+            InterruptGuard(fix=fix, notify=log or None, raise_at_once=False) as guard:
+        # raise_at_once=False: a signal only sets a flag, polled between the phases and output
+        # steps, so no library call (gmsh, HDF5, a law) ever sees an exception in its middle
+        return _execute(scenario, out, guard, mesh=mesh, checkpoint=checkpoint, progress=progress, log=log,
+                        stop_after_outputs=stop_after_outputs)
+
+
+def _execute(scenario: Scenario, out: Path, guard, *, mesh, checkpoint, progress, log, stop_after_outputs) -> dict:
+    t_wall0 = time.perf_counter()
+    log = log or (lambda *a: None)
+    ckpt = checkpoint
+    if ckpt is None:  # what a run interrupted before its first checkpoint restarts from
+        (out / "scenario.json").write_text(json.dumps({"document": scenario.document, "source": str(
+            scenario.source or "")}, default=str) + "\n")
+    try:
+        return _stepped(scenario, out, guard, t_wall0, mesh=mesh, ckpt=ckpt, progress=progress, log=log,
+                        stop_after_outputs=stop_after_outputs)
+    except RunInterrupted as exc:
+        if not (out / "summary.json").exists():
+            # stopped while meshing or choosing the step: nothing to keep but the reason
+            (out / "summary.json").write_text(json.dumps({"scenario": scenario.name, "status": "interrupted",
+                                                          "phase": "setup", "error": exc.one_line()}) + "\n")
+        raise
+
+
+def _stepped(scenario, out, guard, t_wall0, *, mesh, ckpt, progress, log, stop_after_outputs) -> dict:
+    log(f"{scenario.name}: building the mesh and the {scenario.model.kind} system")
+    model = build_model(scenario, mesh)
+    guard.check()
     system = model.system
     import numba
 
@@ -94,6 +142,7 @@ def run_scenario(path=None, overrides=(), out=None, progress: bool | None = None
         stable_info = stable.as_dict()
     else:
         dt, stable_info = float(ckpt["dt"]), ckpt["stable"]
+    guard.check()
     t_setup = time.perf_counter() - t_wall0
     q = model.quality
     log(f"{scenario.name}: {system.n_tets} tets, {system.n_bonds} bonds, {system.kind} mode; "
@@ -118,7 +167,9 @@ def run_scenario(path=None, overrides=(), out=None, progress: bool | None = None
         restore(integ, ckpt)
         results.replay(ckpt["buffers"])
         snapshots = list(ckpt["snapshots"])
-        k_start = int(ckpt["k_out"])
+        # the output step the checkpoint stands at, on this run's grid (resume may change the
+        # output interval to one whose grid passes through the checkpoint: resume_policy)
+        k_start = int(round(float(ckpt["time"]) / scenario.time.output_interval))
         elapsed_before = float(ckpt["elapsed"])
     n_out = int(round(scenario.time.end / scenario.time.output_interval))
     field_every = (int(round(spec_out.field_interval / scenario.time.output_interval))
@@ -141,27 +192,36 @@ def run_scenario(path=None, overrides=(), out=None, progress: bool | None = None
         results.append(s.time, led, sec_v, sec_u,
                        {"reactions": integ.reactions(), "gauges": gauge_values(gauges, s.u)})
 
-    def checkpoint(k):
+    def save_checkpoint(k):
+        results.flush()  # results.h5 holds every record the checkpoint does
         write_checkpoint(out, scenario=scenario, dt=dt, stable=stable_info, integ=integ, k_out=k,
                          buffers=results.buffers, snapshots=snapshots,
                          elapsed=elapsed_before + time.perf_counter() - t_wall0)
 
+    k_done = k_start
     try:
         if ckpt is None:
-            record()
+            with guard.critical():
+                record()
         for k in range(k_start + 1, n_out + 1):
-            n = integ.advance_to(k * scenario.time.output_interval)
-            record()
-            if field_every and k % field_every == 0:
-                name = write_field_snapshot(out, len(snapshots), integ.state.time, integ.state.u, integ.state.v)
-                snapshots.append((integ.state.time, name))
-                write_xdmf(out / "fields.xdmf", "results.h5", system.n_nodes, system.n_tets, snapshots)
-            bar.update(n)
-            if spec_out.checkpoint_interval > 0 and time.monotonic() - last_checkpoint >= spec_out.checkpoint_interval:
-                checkpoint(k)
-                last_checkpoint = time.monotonic()
+            with guard.critical():  # a signal here takes effect once this output step is complete
+                n = integ.advance_to(k * scenario.time.output_interval)
+                record()
+                if field_every and k % field_every == 0:
+                    name = write_field_snapshot(out, len(snapshots), integ.state.time, integ.state.u, integ.state.v)
+                    snapshots.append((integ.state.time, name))
+                    write_xdmf(out / "fields.xdmf", "results.h5", system.n_nodes, system.n_tets, snapshots)
+                    results.flush()
+                k_done = k
+                bar.update(n)
+                if spec_out.checkpoint_interval > 0 and \
+                        time.monotonic() - last_checkpoint >= spec_out.checkpoint_interval:
+                    save_checkpoint(k)
+                    last_checkpoint = time.monotonic()
+            guard.check()
             if stop_after_outputs is not None and k - k_start >= stop_after_outputs:
-                checkpoint(k)
+                with guard.critical():
+                    save_checkpoint(k)
                 status = "stopped"
                 break
         else:
@@ -169,17 +229,34 @@ def run_scenario(path=None, overrides=(), out=None, progress: bool | None = None
             if spec_out.checkpoint_interval > 0:
                 # the end state, so that "the last checkpoint" (the fracture report reads the law
                 # state from it) does not depend on how fast the machine ran the steps
-                checkpoint(n_out)
+                with guard.critical():
+                    save_checkpoint(n_out)
     except UnstableRunError as exc:
         status = "unstable"
         error = exc
-    except KeyboardInterrupt:
+    except (RunInterrupted, KeyboardInterrupt) as exc:  # KeyboardInterrupt: no guard outside the main thread
         status = "interrupted"
-        error = UnstableRunError("the run was interrupted",
-                                 f"results so far are in {out}; continue with gdem run --resume {out}")
+        error = exc if isinstance(exc, RunInterrupted) else RunInterrupted(fix=guard_fix(out))
+        with guard.critical():
+            save_checkpoint(k_done)  # --resume continues from the last complete output step
     finally:
         bar.close()
     t_loop = time.perf_counter() - t_loop0
+    with guard.critical():  # the outputs are written whole, whatever signal comes now
+        return _finish(scenario, out, locals())
+
+
+def guard_fix(out) -> str:
+    return f"results so far are in {out}; continue with gdem run --resume {out}"
+
+
+def _finish(scenario, out, run) -> dict:
+    """Everything after the loop: deletions, reference comparison, plots, summary.json."""
+    results, integ, system, model = run["results"], run["integ"], run["system"], run["model"]
+    positions, tractions, status, error = run["positions"], run["tractions"], run["status"], run["error"]
+    ckpt, spec_out, dt, stable_info = run["ckpt"], run["spec_out"], run["dt"], run["stable_info"]
+    t_setup, t_loop, t_wall0, elapsed_before = run["t_setup"], run["t_loop"], run["t_wall0"], run["elapsed_before"]
+    n_threads, mass_info, log = run["n_threads"], run["mass_info"], run["log"]
     series = {name: results.series(name) for name in ("time", "momentum", "impulse") + ENERGY_NAMES}
     if integ.deletions:
         results.write_deletions(integ.deletions, DELETION_FIELDS)
@@ -192,16 +269,19 @@ def run_scenario(path=None, overrides=(), out=None, progress: bool | None = None
     for name, data in comparison.reference_series.items():
         results.write_reference(name, data)
     results.close(status)
+    if spec_out.plots and len(series["time"]) > 1:
+        from gdem_fracture.output.report_plots import write_run_plots
+
+        write_run_plots(out, series, positions, sec_v_all, sec_u_all, comparison, spec_out.section_axis)
 
     largest = max(float(np.max(np.abs(series[n]))) for n in ENERGY_NAMES if n != "balance_residual")
     balance = float(np.max(np.abs(series["balance_residual"])) / largest) if largest > 0 else 0.0
-    wall = elapsed_before + time.perf_counter() - t_wall0
     summary = {
         "scenario": scenario.name,
         "status": status,
         "gdem_version": gdem_fracture.__version__,
         "mode": system.kind,
-        "wall_time_s": wall,
+        "wall_time_s": None,  # set last, so that it covers everything
         "setup_time_s": t_setup,
         "loop_time_s": t_loop,
         "resumed": ckpt is not None,
@@ -234,11 +314,10 @@ def run_scenario(path=None, overrides=(), out=None, progress: bool | None = None
     }
     if error is not None:
         summary["error"] = error.one_line()
+    summary = fracture_summary(out, scenario, summary, model=model, log=log)
+    wall = elapsed_before + time.perf_counter() - t_wall0
+    summary["wall_time_s"] = wall
     (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-    if spec_out.plots and len(series["time"]) > 1:
-        from gdem_fracture.output.report_plots import write_run_plots
-
-        write_run_plots(out, series, positions, sec_v_all, sec_u_all, comparison, spec_out.section_axis)
     log(f"  {status}: {integ.state.step} steps in {t_loop:.2f} s loop, {wall:.2f} s wall; "
         f"energy balance error {balance:.2e}")
     for key, val in comparison.errors.items():
@@ -253,21 +332,47 @@ def run_scenario(path=None, overrides=(), out=None, progress: bool | None = None
 
 
 def resolve_gauges(system, specs) -> list[tuple]:
-    """[(name, nodes, minus_nodes or None, unit direction)] on the system's nodes."""
+    """[(name, nodes, minus_nodes or None, unit direction)] on the system's nodes: the nodes a
+    gauge's selector picks plus those at its points (the mesh node nearest to each point, within
+    the gauge's tolerance; every particle copy of that mesh node)."""
     from gdem_fracture.selectors import describe, point_mask
+
+    pts = system.mesh.points
+    diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    in_body = np.unique(system.mesh_node)
+
+    def at_points(g, points, key):
+        tol = g.tolerance if g.tolerance is not None else 1e-6 * diag
+        picked = []
+        for p in points:
+            dist = np.linalg.norm(pts[in_body] - np.asarray(p, float), axis=1)
+            k = int(np.argmin(dist))
+            if dist[k] > tol:
+                raise InputError(f"[output] gauge '{g.name}' {key} {list(p)}: the nearest node is at "
+                                 f"{[float(f'{c:.6g}') for c in pts[in_body[k]]]}, {dist[k]:.3g} m away "
+                                 f"(tolerance {tol:.3g} m)",
+                                 "give the coordinates of a mesh node, or set the gauge's tolerance = <m> "
+                                 "to take the nearest node within it")
+            picked.append(in_body[dist <= dist[k] + 1e-9 * diag])
+        return np.isin(system.mesh_node, np.concatenate(picked))
 
     out = []
     for g in specs:
         sets = []
-        for sel in (g.nodes, g.minus):
-            if sel is None:
+        for sel, points, key in ((g.nodes, getattr(g, "points", ()), "point"),
+                                 (g.minus, getattr(g, "minus_points", ()), "minus_point")):
+            if sel is None and not points:
                 sets.append(None)
                 continue
-            nodes = np.nonzero(point_mask(system.mesh, sel)[system.mesh_node])[0]
-            if nodes.size == 0:
-                raise InputError(f"[output] gauge '{g.name}' ({describe(sel)}) selects no node",
-                                 "widen the gauge's node selection")
-            sets.append(nodes)
+            mask = np.zeros(len(system.mesh_node), bool)
+            if sel is not None:
+                mask = point_mask(system.mesh, sel)[system.mesh_node]
+                if not mask.any():
+                    raise InputError(f"[output] gauge '{g.name}' ({describe(sel)}) selects no node",
+                                     "widen the gauge's node selection")
+            if points:
+                mask = mask | at_points(g, points, key)
+            sets.append(np.nonzero(mask)[0])
         d = np.asarray(g.direction, float)
         out.append((g.name, sets[0], sets[1], d / np.linalg.norm(d)))
     return out

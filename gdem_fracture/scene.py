@@ -133,12 +133,26 @@ class RandomField:
 
 
 @dataclass(frozen=True)
+class BondRegion:
+    """Bonds with their own parameters: the interior faces ``faces`` selects (all 3 nodes
+    selected), or with ``outside`` every face it does NOT select, get ``parameters`` (name ->
+    value, same law) instead of the [bond] values. E.g. a crack path: the bulk (outside the
+    ligament) 4 x stronger, so only the ligament can crack."""
+
+    faces: Selector
+    parameters: dict  # parameter name -> value (validated against the law declaration)
+    outside: bool = False
+    name: str = ""
+
+
+@dataclass(frozen=True)
 class BondSpec:
     law: str = "linear_elastic"
     parameters: dict = field(default_factory=dict)  # validated against the law declaration
     law_file: Path | None = None  # a user law: [bond] law = "file:path/to/law.py"
     unbonded: "Selector | None" = None  # interior faces that get no bond (a pre-crack)
     fields: dict = field(default_factory=dict)  # parameter name -> RandomField (per-bond values)
+    regions: tuple = ()  # BondRegion, applied in order (a later region overrides an earlier one)
 
 
 @dataclass(frozen=True)
@@ -188,12 +202,19 @@ class TimeSpec:
 @dataclass(frozen=True)
 class Gauge:
     """Mean displacement of node set ``nodes`` minus that of ``minus`` (if given), along
-    ``direction`` (m): e.g. the crack mouth opening (CMOD), or a load-point deflection."""
+    ``direction`` (m): e.g. the crack mouth opening (CMOD), or a load-point deflection.
+
+    ``points`` / ``minus_points``: coordinates (m) whose mesh node (the nearest, within
+    ``tolerance`` m; default 1e-6 x the body's bounding-box diagonal) joins the node set, instead
+    of or besides the selector: e.g. a CMOD gauge at x = -+10 mm."""
 
     name: str
-    nodes: Selector
+    nodes: "Selector | None"
     direction: tuple[float, float, float]
     minus: "Selector | None" = None
+    points: tuple = ()  # ((x, y, z), ...)
+    minus_points: tuple = ()
+    tolerance: float | None = None
 
 
 @dataclass(frozen=True)

@@ -253,3 +253,45 @@ def test_padded_rows_leave_a_run_bitwise_unchanged():
         for a, b, name in zip(out[False], out[True], ("u", "v", "work", "amplitude sum")):
             np.testing.assert_array_equal(b, a, err_msg=f"{name}, n={n}")
         assert not np.array_equal(out[True][0], u0) and out[True][2][0] != 0.0
+
+
+def _user_linear(name, traction, linear=True):
+    from constitutive.law import Parameter, TractionSeparationLaw
+
+    return TractionSeparationLaw(name=name, description="test law", state=(), traction=traction,
+                                 parameters=(Parameter("k", "N/m^3", "stiffness", minimum=0.0),),
+                                 elastic_stiffness=lambda p: (p["k"], p["k"]), frame_free=True, linear=linear)
+
+
+def _t_linear(dn, ds1, ds2, k):
+    return k * dn, k * ds1, k * ds2
+
+
+def _t_lying(dn, ds1, ds2, k):  # declared linear, but stiffer in compression
+    return (k * dn if dn > 0.0 else 2.0 * k * dn), k * ds1, k * ds2
+
+
+def test_the_fused_path_is_chosen_from_the_law_declaration_not_its_name():
+    mesh = bar((2, 2, 4)).mesh
+    K = 100 * 72.8e9 / 1e-3
+    mine = ParticleSystem(mesh, ALU, _user_linear("my_linear", _t_linear), {"k": K})
+    assert fused.qualifies(mine, [], 0.0)  # a user law declared linear takes the fused step
+    undeclared = ParticleSystem(mesh, ALU, _user_linear("my_linear_2", _t_linear, linear=False), {"k": K})
+    assert not fused.qualifies(undeclared, [], 0.0)
+    lying = ParticleSystem(mesh, ALU, _user_linear("lying", _t_lying), {"k": K})
+    assert not fused.qualifies(lying, [], 0.0)  # the claim is checked on the law's own traction
+    assert fused.linear_isotropic_stiffness(constitutive.get_law("linear_elastic"), {"stiffness": K}) == K
+
+
+def test_a_user_law_declared_linear_runs_bitwise_as_the_builtin_one():
+    mesh = bar().mesh
+    K = 100 * 72.8e9 / 1e-3
+    runs = []
+    for law, params in ((constitutive.get_law("linear_elastic"), {"stiffness": K}),
+                        (_user_linear("my_linear_3", _t_linear), {"k": K})):
+        integ = pulled(ParticleSystem(mesh, ALU, law, params), None)
+        assert integ._fused is not None
+        integ.advance_to(200 * integ.dt)
+        runs.append((integ.state.u.copy(), integ.state.v.copy()))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])

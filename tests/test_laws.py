@@ -16,8 +16,9 @@ from constitutive.docs_table import laws_page
 from constitutive.failure import (
     CRITICAL_OPENING, DAMAGE_REACHES_ONE, ENERGY, MAXIMUM_TRACTION, REGISTRY_CRITERIA, default_criterion,
 )
+from constitutive.errors import LawError
 from constitutive.point_driver import drive, proportional_path, separation_amplitude
-from gdem_fracture.errors import InputError
+from gdem_fracture.errors import InputError, as_gdem_error
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATE = ROOT / "constitutive" / "templates" / "user_law_template.py"
@@ -294,26 +295,26 @@ def test_elastic_stiffness_is_the_initial_slope(name):
     ("user_bilinear", dict(stiffness=1.0e9)),
 ])
 def test_inconsistent_parameters_are_refused(name, change):
-    with pytest.raises(InputError) as e:
+    with pytest.raises(LawError) as e:
         LAWS[name].parameter_values({**PARAMS[name], **change})
     assert e.value.fix
 
 
 def test_load_user_law_errors(tmp_path):
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(LawError, match="not found"):
         load_user_law(tmp_path / "missing.py")
     (tmp_path / "nolaw.py").write_text("X = 1\n")
-    with pytest.raises(InputError, match="no LAW"):
+    with pytest.raises(LawError, match="no LAW"):
         load_user_law(tmp_path / "nolaw.py")
     (tmp_path / "wrong.py").write_text("LAW = 3\n")
-    with pytest.raises(InputError, match="not a TractionSeparationLaw"):
+    with pytest.raises(LawError, match="not a TractionSeparationLaw"):
         load_user_law(tmp_path / "wrong.py")
     (tmp_path / "bad.py").write_text(
         "from constitutive.law import Parameter, TractionSeparationLaw\n"
         "def traction(dn, ds1, ds2, k):\n    return k * dn, k * ds1, k * ds2\n"
         "LAW = TractionSeparationLaw('bad', '', (Parameter('stiffness', 'N/m^3', 'K', 0.0),), (), traction,\n"
         "                            lambda p: (p['stiffness'], p['stiffness']))\n")
-    with pytest.raises(InputError, match="failed to import"):
+    with pytest.raises(LawError, match="failed to import"):
         load_user_law(tmp_path / "bad.py")
     law = load_user_law(TEMPLATE.name, base_dir=TEMPLATE.parent)
     assert law.name == "user_bilinear"
@@ -333,11 +334,11 @@ def test_failure_criteria():
     assert default_criterion(LAWS["linear_elastic"]) is None
     for name in DAMAGING:
         assert default_criterion(LAWS[name]) is DAMAGE_REACHES_ONE
-    with pytest.raises(InputError):
+    with pytest.raises(LawError):
         DAMAGE_REACHES_ONE.check_law(LAWS["linear_elastic"])
-    with pytest.raises(InputError, match="did you mean 'delta_c'"):
+    with pytest.raises(LawError, match="did you mean 'delta_c'"):
         CRITICAL_OPENING.parameter_values({"delta": 1.0})
-    with pytest.raises(InputError, match="failure criterion 'energy'"):
+    with pytest.raises(LawError, match="failure criterion 'energy'"):
         ENERGY.parameter_values({"G_c": -1.0})
     assert MAXIMUM_TRACTION.parameter_values({"sigma_max": 1e6}) == {"sigma_max": 1e6, "beta": 1.0}
 
@@ -353,5 +354,39 @@ def test_docs_laws_page_is_up_to_date():
 
 def test_registry_keeps_its_api():
     assert constitutive.get_law("bilinear") is REGISTRY["bilinear"]
-    with pytest.raises(InputError, match="did you mean 'bilinear'"):
+    with pytest.raises(LawError, match="did you mean 'bilinear'"):
         constitutive.get_law("bilinaer")
+
+
+def test_law_errors_become_the_engines_input_errors():
+    """constitutive has its own error type; the engine turns it into an InputError with the same
+    one line and exit code 2 (the CLI and the scenario loader do this at their boundary)."""
+    with pytest.raises(LawError) as e:
+        LAWS["bilinear"].parameter_values({**PARAMS["bilinear"], "stiffness": 1.0e9})
+    assert isinstance(e.value, ValueError) and e.value.exit_code == 2
+    converted = as_gdem_error(e.value)
+    assert isinstance(converted, InputError) and converted.exit_code == 2
+    assert (converted.problem, converted.fix) == (e.value.problem, e.value.fix)
+    assert converted.one_line() == e.value.one_line() == str(e.value)
+    assert InputError("a problem.", "a fix. ").one_line() == LawError("a problem.", "a fix. ").one_line()
+    assert LawError("why?", "").one_line() == InputError("why?").one_line() == "why?"
+    assert as_gdem_error(KeyError("x")) is None
+
+
+def test_a_law_error_reaching_the_cli_is_one_input_error_line(monkeypatch, capsys):
+    from gdem_fracture import cli
+
+    def check(args):  # a law error from anywhere below a command
+        constitutive.get_law("bilinaer")
+    monkeypatch.setattr(cli, "_check", check)
+    assert cli.main(["check", "any.toml"]) == 2
+    err = capsys.readouterr().err
+    assert err == f"gdem: error: {InputError(*_unknown_law_problem_fix()).one_line()}\n"  # one line, no traceback
+    assert err.startswith("gdem: error: unknown bond law 'bilinaer'. Fix: did you mean 'bilinear'")
+
+
+def _unknown_law_problem_fix():
+    try:
+        constitutive.get_law("bilinaer")
+    except LawError as e:
+        return e.problem, e.fix

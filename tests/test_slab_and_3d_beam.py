@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spl
 
-from gdem_fracture.fracture_report import gauge, load_curve, read_run
+from gdem_fracture.report.fracture import gauge, load_curve, read_run
 from gdem_fracture.linear_stiffness import stiffness_matrix
 from gdem_fracture.loads.nodal import resolve_loads
 from gdem_fracture.model_builder import build_model

@@ -25,8 +25,8 @@ Rules for ``traction`` (numba compiles it into the engine's bond loop):
 """
 import math
 
+from constitutive.errors import LawError
 from constitutive.law import Parameter, StateVariable, TractionSeparationLaw
-from gdem_fracture.errors import InputError
 
 
 def traction(dn, ds1, ds2, stiffness, strength, fracture_energy, damage, dissipated):
@@ -62,9 +62,9 @@ def energy(dn, ds1, ds2, stiffness, strength, fracture_energy, damage, dissipate
 
 
 def check_parameters(p):
-    """Parameters that are fine one by one but not together: raise InputError with a fix."""
+    """Parameters that are fine one by one but not together: raise LawError with a fix."""
     if 2.0 * p["stiffness"] * p["fracture_energy"] <= p["strength"] ** 2:
-        raise InputError(
+        raise LawError(
             "bond law 'user_bilinear': stiffness too low for this strength and fracture energy (snap-back)",
             f"use stiffness > strength^2 / (2 fracture_energy) = {p['strength'] ** 2 / (2 * p['fracture_energy']):g} N/m^3",
         )

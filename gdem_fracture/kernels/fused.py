@@ -646,7 +646,7 @@ class FusedStepper:
         # one value per tet (its four nodes have the same lumped mass) unless mass scaling
         # made the slots differ
         self.inv_m4 = np.ascontiguousarray(m4[:1] if np.all(m4 == m4[0]) else m4)
-        self.K = float(system._params[0])
+        self.K = linear_isotropic_stiffness(system.law, system._scalar_parameters())
         self.lumped = system.law.quadrature == "lumped"
         self.reach = partner_reach_blocks(system._pfix)
         self.stride = S = slot_stride(T)
@@ -737,12 +737,28 @@ class FusedStepper:
         return (run_staged if staged else run_onepass)(*args)
 
 
+def linear_isotropic_stiffness(law, params: dict) -> float | None:
+    """K when the law is declared linear (``TractionSeparationLaw.linear``) with one stiffness for
+    all directions (k_n = k_t) and its own traction confirms t = K opening on a few openings;
+    else None. Decided from the law's declaration and behaviour, never from its name."""
+    if not getattr(law, "linear", False) or law.state:
+        return None
+    kn, kt = (float(k) for k in law.elastic_stiffness(params))
+    if kn != kt or not np.isfinite(kn) or kn <= 0.0:
+        return None
+    args = [params[p.name] for p in law.parameters]
+    for opening in ((1e-6, 0.0, 0.0), (-1e-6, 0.0, 0.0), (0.0, 3e-7, -2e-7), (2e-6, -1e-6, 5e-7)):
+        t = law.traction(*opening, *args)
+        if any(abs(ti - kn * di) > 1e-12 * kn * 1e-6 for ti, di in zip(t, opening)):
+            return None
+    return kn
+
+
 def qualifies(system, velocities, damping: float) -> bool:
     """Whether the fused step applies: no prescribed velocities, no damping, and either particles
-    with linear bonds (the built-in linear_elastic law, scalar K; no failure / contact / history)
-    or the small-strain continuum (assembled stiffness)."""
-    import constitutive
-
+    with linear isotropic bonds (a law declared linear with k_n = k_t, see
+    ``linear_isotropic_stiffness``; scalar parameters, no failure / contact / history) or the
+    small-strain continuum (assembled stiffness)."""
     if velocities or damping:
         return False
     kind = getattr(system, "kind", None)
@@ -750,8 +766,7 @@ def qualifies(system, velocities, damping: float) -> bool:
         return getattr(system, "_bsr", None) is not None and not system.corotational
     if kind != "particles":
         return False
-    linear = constitutive.get_law("linear_elastic")
-    if system.law is not linear and system.law.traction is not linear.traction:
+    if system.failure is not None or getattr(system, "_fast", None) is None or system.state_old.shape[0] \
+            or system._pfield.shape[0] != 0 or system.contact.shape[1] != 0:
         return False
-    return (system.failure is None and getattr(system, "_fast", None) is not None and not system.state_old.shape[0]
-            and system._pfield.shape[0] == 0 and system.contact.shape[1] == 0)
+    return linear_isotropic_stiffness(system.law, system._scalar_parameters()) is not None

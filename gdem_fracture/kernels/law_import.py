@@ -2,29 +2,11 @@
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import sys
-from pathlib import Path
 
-
-def _stable_hash(text: str) -> str:
-    """8 hex digits, the same in every process (str hash() is salted per process)."""
-    import hashlib
-
-    return hashlib.sha1(text.encode()).hexdigest()[:8]
-
-
-def import_module_from_file(path: str | Path, module_name: str | None = None):
-    """Import a Python file as a module (used for user law files and generated kernels)."""
-    path = Path(path).resolve()
-    name = module_name or f"gdem_user_{path.stem}_{_stable_hash(str(path))}"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+# the file-import helpers live with the laws (constitutive imports nothing from the engine);
+# re-exported here under their old names for the engine's generated kernels and its tests
+from constitutive.plugin import import_module_from_file, stable_hash as _stable_hash  # noqa: F401
 
 
 def import_law_function(module_name: str, file: str | None, function: str):

@@ -37,8 +37,13 @@ def read_mesh(path, scale: float = 1.0, fix_orientation: bool = False) -> TetMes
     if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not (np.isfinite(scale) and scale > 0):
         raise InputError(f"mesh scale must be a positive number, got {scale!r}",
                          "set mesh.scale, e.g. 0.001 for a file in mm")
-    raw = _read_meshio(path)
+    return mesh_from_meshio(_read_meshio(path), scale=scale, fix_orientation=fix_orientation, source=path)
 
+
+def mesh_from_meshio(raw, scale: float = 1.0, fix_orientation: bool = False, source="<meshio.Mesh>") -> TetMesh:
+    """A TetMesh from a ``meshio.Mesh`` (its tetra blocks; named groups from cell sets, gmsh
+    physical tags or point sets), coordinates multiplied by ``scale``."""
+    path = Path(str(source))
     types = [c.type for c in raw.cells]
     _check_cell_types(path, types)
 
@@ -55,7 +60,7 @@ def read_mesh(path, scale: float = 1.0, fix_orientation: bool = False) -> TetMes
     tet_offset = dict(zip(tet_blocks, np.cumsum([0] + [len(blocks[i]) for i in tet_blocks])[:-1]))
 
     groups, tets = _groups(raw, types, blocks, tets, tet_offset)
-    mesh = compact_points(TetMesh(points, tets, groups, str(path)))
+    mesh = compact_points(TetMesh(points, tets, groups, str(source)))
     if fix_orientation:
         mesh, _ = orient_tets(mesh)
     if np.all(mesh.volumes() > 0):  # else check_mesh rejects the mesh anyway

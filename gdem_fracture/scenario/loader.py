@@ -13,8 +13,9 @@ Sections (required: scenario, mesh, material, time)::
                 file: file, scale, fix_orientation
     [material]  density, young_modulus, poisson_ratio
     [model]     kind = "particles" | "continuum", kinematics = "corotational" | "small_strain"
-    [bond]      law = "linear_elastic", <law parameters>
+    [bond]      law = "linear_elastic", <law parameters>, unbonded, [[bond.regions]]
                 (N/m^3 parameters may be { multiple_of_E = n, per_length = L } = n E / L)
+                regions: name, faces (selector), outside, parameters = { <law parameters> }
     [[loads]]   kind = "traction" | "velocity", name, faces | nodes, direction,
                 components (velocity), time_function
     [time]      end, dt = "auto" | number, safety_factor, output_interval
@@ -33,8 +34,9 @@ from difflib import get_close_matches
 from pathlib import Path
 from typing import Iterable
 
-from gdem_fracture.errors import InputError
+from gdem_fracture.errors import InputError, as_gdem_error
 from gdem_fracture.scene import (
+    BondRegion,
     BondSpec,
     Gauge,
     FailureSpec,
@@ -90,7 +92,8 @@ LOAD_TRACTION = ("faces",)
 LOAD_VELOCITY = ("nodes", "components")
 TIME_KEYS = ("end", "dt", "safety_factor", "output_interval", "mass_scaling_dt")
 OUTPUT_KEYS = ("sections", "section_axis", "field_interval", "plots", "progress", "checkpoint_interval", "gauges")
-GAUGE_KEYS = ("name", "nodes", "minus", "direction")
+GAUGE_KEYS = ("name", "nodes", "minus", "direction", "point", "points", "minus_point", "minus_points", "tolerance")
+REGION_KEYS = ("name", "faces", "outside", "parameters", "law")
 REFERENCE_KEYS = ("kind", "loaded_end", "section")
 SELECTOR_KINDS = ("box", "plane", "group")
 MULTIPLE_OF_E_KEYS = ("multiple_of_E", "per_length")
@@ -540,6 +543,8 @@ def _bond_value(n: Node, key: str, unit: str, young: float):
 
 def _random_field(n: Node, key: str, param, law_name: str) -> RandomField:
     """A per-bond random parameter: { distribution = "normal", mean = .., std = .., seed = .. }."""
+    from constitutive.errors import LawError
+
     t = n.child(key)
     dist = t.string("distribution", choices=tuple(RANDOM_FIELD_KEYS), example='"normal"')
     a_key, b_key = RANDOM_FIELD_KEYS[dist]
@@ -550,10 +555,16 @@ def _random_field(n: Node, key: str, param, law_name: str) -> RandomField:
     if dist == "uniform":
         if not b > a:
             raise InputError(f"{t.name('high')} = {_g(b)} must be above low = {_g(a)}", "give low < high")
-        param.validate(a, law_name)
-        param.validate(b, law_name)
+        try:
+            param.validate(a, law_name)
+            param.validate(b, law_name)
+        except LawError as e:
+            raise as_gdem_error(e) from None
     elif dist == "normal":
-        param.validate(a, law_name)
+        try:
+            param.validate(a, law_name)
+        except LawError as e:
+            raise as_gdem_error(e) from None
     else:
         if not a > 0.0:
             raise InputError(f"{t.name('scale')} must be > 0", "give a positive Weibull scale")
@@ -561,7 +572,7 @@ def _random_field(n: Node, key: str, param, law_name: str) -> RandomField:
 
 
 def _parse_bond(doc: dict, model: ModelSpec, material: MaterialSpec, base_dir: Path | None = None) -> BondSpec:
-    from constitutive import get_law, load_user_law
+    from constitutive import LawError, get_law, load_user_law
 
     if model.kind == "continuum" and "bond" not in doc:
         return BondSpec()
@@ -577,7 +588,10 @@ def _parse_bond(doc: dict, model: ModelSpec, material: MaterialSpec, base_dir: P
                 f"add a [bond] section with {p.name} = <value>, e.g. {p.name} = {{ multiple_of_E = 100, per_length = 1.0e-3 }}"
                 if p.unit == "N/m^3" else f"add a [bond] section with {p.name} = <value>",
             )
-        return BondSpec(law=law.name, parameters=law.parameter_values({}))
+        try:
+            return BondSpec(law=law.name, parameters=law.parameter_values({}))
+        except LawError as e:
+            raise as_gdem_error(e) from None
     n = Node(doc["bond"], "bond")
     law_name = n.string("law", "linear_elastic", example='"linear_elastic"')
     law_file = None
@@ -586,11 +600,11 @@ def _parse_bond(doc: dict, model: ModelSpec, material: MaterialSpec, base_dir: P
             law_file = (Path(base_dir or ".") / law_name[5:]).resolve()
             try:
                 law = load_user_law(law_name[5:], base_dir)
-            except InputError as e:
+            except (InputError, LawError) as e:
                 raise InputError(f"[bond] law: {e.problem}", e.fix) from None
         else:
             law = get_law(law_name)
-    except InputError as e:
+    except (InputError, LawError) as e:
         if law_file is not None:
             raise
         from constitutive import REGISTRY
@@ -605,10 +619,10 @@ def _parse_bond(doc: dict, model: ModelSpec, material: MaterialSpec, base_dir: P
     given, fields = {}, {}
     unbonded = _parse_selector(n.child("unbonded"), "unbonded") if n.has("unbonded") else None
     for key in n.data:
-        if key in ("law", "unbonded"):
+        if key in ("law", "unbonded", "regions"):
             continue
         if key not in units:
-            raise unknown(f"unknown key '{key_text(key)}' in [bond] (bond law '{law.name}' has no parameter '{key_text(key)}')", key, ["law", "unbonded", *units])
+            raise unknown(f"unknown key '{key_text(key)}' in [bond] (bond law '{law.name}' has no parameter '{key_text(key)}')", key, ["law", "unbonded", "regions", *units])
         value = n.data[key]
         if isinstance(value, dict) and "distribution" in value:
             fields[key] = _random_field(n, key, declared[key], law.name)
@@ -617,21 +631,70 @@ def _parse_bond(doc: dict, model: ModelSpec, material: MaterialSpec, base_dir: P
             given[key] = _bond_value(n, key, units[key], material.young_modulus)
     try:
         values = law.parameter_values(given)
-    except InputError as e:
+    except (InputError, LawError) as e:  # a user law's check may still raise the engine's InputError
         raise InputError(f"[bond] {e.problem}", e.fix) from None
+    regions = _parse_regions(n, law, law_name, given, material.young_modulus) if n.has("regions") else ()
     return BondSpec(law=law_name if law_file else law.name, parameters=values, law_file=law_file, fields=fields,
-                    unbonded=unbonded)
+                    unbonded=unbonded, regions=regions)
+
+
+def _parse_regions(n: Node, law, law_name: str, given: dict, young: float) -> tuple:
+    """[[bond.regions]]: name, faces (selector), outside, parameters = { law parameter = value }."""
+    from constitutive import LawError
+
+    raw = n.data["regions"]
+    if not isinstance(raw, list) or not all(isinstance(r, dict) for r in raw):
+        raise InputError(f"[bond] regions must be an array of tables [[bond.regions]], got {show(raw)} ({type_name(raw)})",
+                         'write [[bond.regions]] with faces = { group = "ligament" } and parameters = { ... }')
+    units = {p.name: p.unit for p in law.parameters}
+    regions = []
+    for i, r in enumerate(raw):
+        rn = Node(r, "bond", f"regions.{i}.")
+        rn.check_keys(REGION_KEYS, "bond region")
+        if rn.has("law") and rn.data["law"] != law_name:
+            raise InputError(f"{rn.name('law')} = {show(rn.data['law'])}: a region keeps the [bond] law "
+                             f"('{law_name}'), it changes its parameters only",
+                             f"remove law from [[bond.regions]] {i} and give its parameters = {{ ... }} of '{law.name}'")
+        name = rn.string("name", "", example='"bulk"')
+        if not rn.has("faces"):
+            rn.require("faces", "the interior faces whose bonds get the region's parameters", '{ group = "ligament" }')
+        faces = _parse_selector(rn.child("faces"), "faces selector")
+        outside = rn.boolean("outside", False)
+        if not rn.has("parameters"):
+            rn.require("parameters", f"the parameters of '{law.name}' on the region's bonds", "{ sigma_c = 13.2e6 }")
+        pn = rn.child("parameters")
+        if not pn.data:
+            raise InputError(f"{rn.name('parameters')} is empty",
+                             f"give at least one parameter of '{law.name}', e.g. parameters = {{ {law.parameters[0].name} = ... }}")
+        own = {}
+        for key, value in pn.data.items():
+            if key not in units:
+                raise unknown(f"unknown key '{key_text(key)}' in {rn.name('parameters')} (bond law '{law.name}' has no "
+                              f"parameter '{key_text(key)}')", key, list(units), "parameters")
+            if isinstance(value, dict) and "distribution" in value:
+                raise InputError(f"{pn.name(key)} is a random field; a region's parameters are numbers",
+                                 f"give {key} = <number>, or put the random field in [bond] itself")
+            own[key] = _bond_value(pn, key, units[key], young)
+        try:
+            merged = law.parameter_values({**given, **own})
+        except (InputError, LawError) as e:
+            raise InputError(f"[bond] regions.{i} parameters: {e.problem}", e.fix) from None
+        regions.append(BondRegion(faces=faces, parameters={k: merged[k] for k in own}, outside=outside, name=name))
+    return tuple(regions)
 
 
 def _parse_failure(doc: dict, model: ModelSpec, bond: BondSpec, base_dir: Path | None = None) -> FailureSpec:
     """[failure] criterion (+ its parameters), contact, contact_stiffness. Without the section, a
     damage law fails where its damage reaches 1 and a law without damage never fails."""
-    from constitutive import get_law, load_user_law
+    from constitutive import LawError, get_law, load_user_law
     from constitutive.failure import default_criterion, get_criterion
 
     if model.kind == "continuum":
         return FailureSpec()
-    law = load_user_law(str(bond.law_file)) if bond.law_file else get_law(bond.law)
+    try:
+        law = load_user_law(str(bond.law_file)) if bond.law_file else get_law(bond.law)
+    except LawError as e:
+        raise as_gdem_error(e) from None
     if "failure" not in doc:
         crit = default_criterion(law)
         return FailureSpec(criterion=crit.name if crit else None)
@@ -642,13 +705,13 @@ def _parse_failure(doc: dict, model: ModelSpec, bond: BondSpec, base_dir: Path |
         return FailureSpec()
     try:
         crit = get_criterion(name)
-    except InputError as e:
+    except LawError as e:
         raise InputError(f"[failure] criterion: {e.problem}", e.fix) from None
     n.check_keys(FAILURE_KEYS + tuple(p.name for p in crit.parameters), f"criterion '{crit.name}'")
     try:
         crit.check_law(law)
         values = crit.parameter_values({k: v for k, v in n.data.items() if k not in FAILURE_KEYS})
-    except InputError as e:
+    except LawError as e:
         raise InputError(f"[failure] {e.problem}", e.fix) from None
     contact = n.boolean("contact", True)
     k_c = n.number("contact_stiffness", "N/m^3", None, gt=0.0, example="7.28e15") \
@@ -842,13 +905,35 @@ def _parse_output(doc: dict) -> OutputSpec:
             gn.check_keys(GAUGE_KEYS, "gauge")
             name = gn.string("name", example='"cmod"', nonempty=True)
             a = _parse_selector(gn.child("nodes"), "nodes") if gn.has("nodes") else None
-            if a is None:
-                gn.require("nodes", "the node set whose displacement is measured", "{ box = { ... } }")
+            pa = _gauge_points(gn, "point", "points")
+            if a is None and not pa:
+                gn.require("nodes", "the node set whose displacement is measured (or point = [x, y, z])",
+                           "{ box = { ... } }")
             b = _parse_selector(gn.child("minus"), "minus") if gn.has("minus") else None
+            pb = _gauge_points(gn, "minus_point", "minus_points")
             direction = gn.vector3("direction", "", example="[1.0, 0.0, 0.0]", nonzero=True)
-            gauges.append(Gauge(name=name, nodes=a, minus=b, direction=direction))
+            tol = gn.number("tolerance", "m", None, ge=0.0, example="1.0e-4") if gn.has("tolerance") else None
+            gauges.append(Gauge(name=name, nodes=a, minus=b, direction=direction, points=pa, minus_points=pb,
+                                tolerance=tol))
     return OutputSpec(sections=sections, section_axis=axis, field_interval=field_interval, plots=plots,
                       progress=progress, checkpoint_interval=checkpoint, gauges=tuple(gauges))
+
+
+def _gauge_points(gn: Node, one: str, many: str) -> tuple:
+    """A gauge's ``point = [x, y, z]`` or ``points = [[x, y, z], ...]`` (m), as a tuple of points."""
+    if gn.has(one) and gn.has(many):
+        raise InputError(f"{gn.where} has both '{one}' and '{many}'", f"give one point as {one} = [x, y, z], "
+                         f"or several as {many} = [[x, y, z], ...]")
+    if gn.has(one):
+        return (gn.vector3(one, "m", example="[0.01, 0.0, 0.0]"),)
+    if not gn.has(many):
+        return ()
+    value = gn.data[many]
+    if not isinstance(value, list) or not value:
+        raise InputError(f"{gn.name(many)} must be a non-empty list of points [x, y, z] in m, got {show(value)} "
+                         f"({type_name(value)})", f"write e.g. {gn.prefix}{many} = [[0.01, 0.0, 0.0], [0.01, 0.0, 0.05]]")
+    return tuple(Node({f"{many}[{j}]": p}, gn.section, gn.prefix).vector3(f"{many}[{j}]", "m", example="[0.01, 0.0, 0.0]")
+                 for j, p in enumerate(value))
 
 
 def _parse_reference(doc: dict) -> ReferenceSpec:

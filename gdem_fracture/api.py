@@ -1,0 +1,489 @@
+"""The public Python interface: build a scene, run it, read its results back.
+
+    import gdem_fracture as gf
+
+    sim = gf.Simulation.from_toml("scenarios/thesis_rod_longitudinal.toml", {"time.end": 2e-4})
+    res = sim.run(out="results/rod")            # a Results
+    res.summary["errors"], res.series["kinetic"], res.sections["velocity"]
+
+or the same scene from Python objects alone (no file anywhere):
+
+    sim = gf.Simulation(
+        mesh=gf.rod(length=1.0, diameter=0.02, n_tets=1931),      # or a meshio.Mesh, or (points, tets)
+        material=gf.Material(density=2789.0, young_modulus=72.8e9, poisson_ratio=0.33),
+        bond=gf.Bond("linear_elastic", {"stiffness": 100 * 72.8e9 / 1e-3}),
+        loads=[gf.Traction(gf.Box((-0.01, -0.01, 0.5), (0.01, 0.01, 0.51)), (0, 0, -1), gf.ThesisPulse())],
+        time=gf.Time(end=2e-4),
+        output=gf.Output(sections=(0.25, 0.0)),
+        reference=gf.Reference("semi_infinite_rod", loaded_end=0.5),
+    )
+
+``gdem run`` is a front-end over exactly this class. Everything is SI (m, kg, s, Pa, N; a bond
+stiffness is N/m^3). A run writes its folder (results.h5, summary.json, fields/, plots) where
+``out`` says, or in a fresh temporary folder (``Results.path``) when no ``out`` is given.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gdem_fracture.errors import InputError
+from gdem_fracture.mesh.tet_mesh import TetMesh
+from gdem_fracture.scene import (
+    BondSpec,
+    BoxSelector,
+    Constant,
+    FailureSpec,
+    Gauge,
+    GroupSelector,
+    HalfSine,
+    MaterialSpec,
+    MeshSpec,
+    ModelSpec,
+    OutputSpec,
+    PlaneSelector,
+    RandomField,
+    ReferenceSpec,
+    Scenario,
+    SmoothRamp,
+    Table,
+    ThesisPulse,
+    TimeSpec,
+    TractionLoad,
+    VelocityLoad,
+)
+
+# short public names of the engine's value types (gdem_fracture.scene)
+Box, Plane, Group = BoxSelector, PlaneSelector, GroupSelector
+Material, Model, Time, Output, Reference = MaterialSpec, ModelSpec, TimeSpec, OutputSpec, ReferenceSpec
+Traction, Velocity, Failure = TractionLoad, VelocityLoad, FailureSpec
+
+
+# ----------------------------------------------------------------------------- meshes
+def rod(length: float = 1.0, diameter: float = 0.02, n_tets: int | None = None, element_size: float | None = None,
+        optimize: bool = True) -> MeshSpec:
+    """The built-in cylindrical rod along z, centred at the origin (m); ``n_tets`` is a target count."""
+    return MeshSpec(generator="rod", length=length, diameter=diameter, n_tets=n_tets, element_size=element_size,
+                    optimize=optimize)
+
+
+def notched_beam(**builder_args) -> MeshSpec:
+    """The built-in notched beam (keywords of gdem_fracture.mesh.beams.build_notched_beam)."""
+    return MeshSpec(generator="notched_beam", builder_args=dict(builder_args))
+
+
+def dcb(**builder_args) -> MeshSpec:
+    """The built-in double cantilever beam (keywords of gdem_fracture.mesh.beams.build_dcb)."""
+    return MeshSpec(generator="dcb", builder_args=dict(builder_args))
+
+
+def as_tet_mesh(mesh) -> TetMesh | None:
+    """A TetMesh from a TetMesh, a ``meshio.Mesh`` or a pair ``(points (n, 3), tets (m, 4))`` in m;
+    None for a MeshSpec (a generator the run builds, and caches)."""
+    if mesh is None or isinstance(mesh, MeshSpec):
+        return None
+    if isinstance(mesh, TetMesh):
+        return mesh
+    if hasattr(mesh, "cells") and hasattr(mesh, "points"):  # a meshio.Mesh
+        from gdem_fracture.mesh.reader import mesh_from_meshio
+
+        return mesh_from_meshio(mesh)
+    if isinstance(mesh, (tuple, list)) and len(mesh) == 2:
+        from gdem_fracture.mesh.ordering import compact_points
+
+        points = np.ascontiguousarray(mesh[0], dtype=np.float64)
+        tets = np.ascontiguousarray(mesh[1], dtype=np.int64)
+        if points.ndim != 2 or points.shape[1] != 3 or tets.ndim != 2 or tets.shape[1] != 4:
+            raise InputError(f"a mesh (points, tets) needs shapes (n, 3) and (m, 4), got {points.shape} and "
+                             f"{tets.shape}", "pass points as an (n, 3) array in m and tets as (m, 4) node indices")
+        return compact_points(TetMesh(points, tets, {}, "<arrays>"))
+    raise InputError(f"a mesh must be a meshio.Mesh, (points, tets), a TetMesh or a generator "
+                     f"(gdem_fracture.rod(...)), got {type(mesh).__name__}", "pass one of those")
+
+
+# ----------------------------------------------------------------------------- bonds
+@dataclass(frozen=True)
+class Bond:
+    """A face bond: a law (a built-in name or a ``constitutive.TractionSeparationLaw`` object) and its
+    parameters in SI (a stiffness in N/m^3, or ``{"multiple_of_E": 100, "per_length": 1e-3}``).
+
+    ``failure``: None takes the law's default (damage laws fail where their damage reaches 1,
+    others never); ``Failure(criterion=None)`` switches failure off; ``Failure("critical_opening",
+    {...})`` picks a criterion. ``unbonded``: interior faces left without a bond (a pre-crack);
+    ``fields``: parameter name -> RandomField (per-bond values).
+    """
+
+    law: object = "linear_elastic"
+    parameters: dict = field(default_factory=dict)
+    failure: FailureSpec | None = None
+    unbonded: object = None
+    fields: dict = field(default_factory=dict)
+
+    def law_object(self):
+        import constitutive
+
+        if isinstance(self.law, str):
+            if self.law.startswith("file:"):
+                return _law_error(lambda: constitutive.load_user_law(self.law[5:]))
+            return _law_error(lambda: constitutive.get_law(self.law))
+        if not isinstance(self.law, constitutive.TractionSeparationLaw):
+            raise InputError(f"a bond law must be a law name or a TractionSeparationLaw, got {type(self.law).__name__}",
+                             "pass e.g. Bond('linear_elastic', {...}) or Bond(MY_LAW, {...})")
+        return self.law
+
+    def specs(self, material: MaterialSpec) -> tuple[BondSpec, FailureSpec]:
+        """The validated engine specs (BondSpec, FailureSpec) of this bond."""
+        from constitutive.failure import default_criterion, get_criterion
+
+        law = self.law_object()
+        units = {p.name: p.unit for p in law.parameters}
+        given = {}
+        for key, value in self.parameters.items():
+            if isinstance(value, dict) and units.get(key) == "N/m^3" and set(value) == {"multiple_of_E", "per_length"}:
+                value = value["multiple_of_E"] * material.young_modulus / value["per_length"]
+            given[key] = value
+        for key, fld in self.fields.items():
+            if not isinstance(fld, RandomField):
+                raise InputError(f"bond field '{key}' must be a RandomField", "pass fields={'strength': RandomField(...)}")
+            given.setdefault(key, fld.a if fld.distribution != "uniform" else 0.5 * (fld.a + fld.b))
+        values = _law_error(lambda: law.parameter_values(given), "bond")
+        law_file = None
+        name = law.name
+        if isinstance(self.law, str) and self.law.startswith("file:"):
+            law_file, name = Path(self.law[5:]).resolve(), self.law
+        bond = BondSpec(law=name if isinstance(self.law, str) else law, parameters=values, law_file=law_file,
+                        unbonded=self.unbonded, fields=dict(self.fields))
+        if self.failure is None:
+            crit = default_criterion(law)
+            return bond, FailureSpec(criterion=crit.name if crit else None)
+        if self.failure.criterion is None:
+            return bond, FailureSpec()
+        crit = _law_error(lambda: get_criterion(self.failure.criterion), "failure")
+        _law_error(lambda: crit.check_law(law), "failure")
+        fvalues = _law_error(lambda: crit.parameter_values(dict(self.failure.parameters)), "failure")
+        return bond, dataclasses.replace(self.failure, criterion=crit.name, parameters=fvalues)
+
+
+def _law_error(fn, where: str = ""):
+    """Call ``fn``; a law's own error becomes the engine's InputError (one line, exit code 2)."""
+    from constitutive.errors import LawError
+
+    try:
+        return fn()
+    except (InputError, LawError) as e:
+        raise InputError(f"[{where}] {e.problem}" if where else e.problem, e.fix) from None
+
+
+# ----------------------------------------------------------------------------- the simulation
+class Simulation:
+    """One scene, ready to run. Build it from Python objects (the constructor), from a scenario
+    file (:meth:`from_toml`), from an engine Scenario (:meth:`from_scene`), or continue a
+    stopped run (:meth:`resume`)."""
+
+    def __init__(self, mesh, material: MaterialSpec, *, time: TimeSpec, bond: Bond | None = None, loads=(),
+                 model: ModelSpec | None = None, output: OutputSpec | None = None,
+                 reference: ReferenceSpec | None = None, name: str = "simulation", description: str = ""):
+        tet_mesh = as_tet_mesh(mesh)
+        if not isinstance(material, MaterialSpec):
+            raise InputError(f"material must be a gdem_fracture.Material, got {type(material).__name__}",
+                             "pass Material(density=..., young_modulus=..., poisson_ratio=...)")
+        _check_material(material)
+        model = model or ModelSpec()
+        for load in loads:
+            if not isinstance(load, (TractionLoad, VelocityLoad)):
+                raise InputError(f"a load must be a Traction or a Velocity, got {type(load).__name__}",
+                                 "pass loads=[Traction(faces, direction, time_function), Velocity(...)]")
+        if not isinstance(time, TimeSpec):
+            raise InputError(f"time must be a gdem_fracture.Time, got {type(time).__name__}", "pass Time(end=...)")
+        bond = bond or Bond()
+        bond_spec, failure = bond.specs(material) if model.kind == "particles" else (BondSpec(), FailureSpec())
+        mesh_spec = mesh if isinstance(mesh, MeshSpec) else MeshSpec(generator="file")
+        scene = Scenario(name=name, description=description, mesh=mesh_spec, material=material, model=model,
+                         bond=bond_spec, loads=tuple(loads), time=time, output=output or OutputSpec(progress=False, plots=False),
+                         reference=reference or ReferenceSpec(), failure=failure)
+        self._init(dataclasses.replace(scene, document=describe_scene(scene)), tet_mesh)
+
+    def _init(self, scene: Scenario, mesh: TetMesh | None = None, checkpoint: dict | None = None,
+              folder: Path | None = None):
+        self.scene = scene
+        self.mesh = mesh
+        self.checkpoint = checkpoint
+        self.folder = folder
+        self.restart = False  # resume of a run stopped before its first checkpoint: start it again there
+
+    @classmethod
+    def from_scene(cls, scene: Scenario, mesh=None) -> "Simulation":
+        """A Simulation of an engine :class:`~gdem_fracture.scene.Scenario` (as the TOML loader makes)."""
+        sim = cls.__new__(cls)
+        sim._init(scene, as_tet_mesh(mesh))
+        return sim
+
+    @classmethod
+    def from_toml(cls, path, overrides=None) -> "Simulation":
+        """The scene of a scenario file; ``overrides``: {"section.key": value} or ["section.key=value", ...]."""
+        from gdem_fracture.scenario import load_scenario
+
+        return cls.from_scene(load_scenario(path, _override_list(overrides)))
+
+    @classmethod
+    def resume(cls, folder, overrides=None) -> "Simulation":
+        """Continue the run whose results are in ``folder`` from its last checkpoint (bitwise).
+
+        ``overrides`` may only change what cannot alter the past: ``time.end`` (beyond the
+        checkpoint), the output and checkpoint intervals, plots, progress; anything else is
+        refused with the keys named (gdem_fracture.resume_policy)."""
+        from gdem_fracture.checkpoint import read_checkpoint
+        from gdem_fracture.resume_policy import apply_resume_overrides
+        from gdem_fracture.scenario import parse_scenario
+
+        folder = Path(folder)
+        start = folder / "scenario.json"
+        if not (folder / "checkpoint.h5").is_file() and start.is_file():
+            # stopped before its first checkpoint (while meshing, say): it restarts from t = 0
+            saved = json.loads(start.read_text())
+            doc, source = saved["document"], Path(saved["source"]) if saved["source"] else folder / "scenario.toml"
+            if doc.get("built_from") == "python":
+                raise InputError(f"the run in {folder} was built from Python objects, not a scenario file",
+                                 "run it again from Python")
+            from gdem_fracture.scenario.overrides import apply_overrides
+
+            sim = cls.from_scene(parse_scenario(apply_overrides(doc, _override_list(overrides)), source.parent,
+                                                source=source))
+            sim.folder, sim.restart = folder, True
+            return sim
+        ckpt = read_checkpoint(folder)
+        doc = ckpt["scenario_document"]
+        if doc.get("built_from") == "python":
+            raise InputError(f"the run in {folder} was built from Python objects, not a scenario file",
+                             "continue it from Python: Simulation(...).run(out=FOLDER, resume=True)")
+        doc, _ = apply_resume_overrides(doc, _override_list(overrides), dt=float(ckpt["dt"]),
+                                        checkpoint_time=float(ckpt["time"]))
+        source = Path(ckpt["scenario_source"]) if ckpt["scenario_source"] else folder / "scenario.toml"
+        sim = cls.from_scene(parse_scenario(doc, source.parent, source=source))
+        sim.checkpoint, sim.folder = ckpt, folder
+        return sim
+
+    def replace(self, **parts) -> "Simulation":
+        """A copy with some scene parts replaced, e.g. ``sim.replace(time=Time(end=1e-4))`` or
+        ``sim.replace(bond=Bond("linear_elastic", {"stiffness": 7.28e14}))`` (a Bond sets the failure too)."""
+        if isinstance(parts.get("bond"), Bond):
+            material = parts.get("material", self.scene.material)
+            parts["bond"], parts["failure"] = parts["bond"].specs(material)
+        scene = dataclasses.replace(self.scene, **parts)
+        if scene.document.get("built_from") == "python":
+            scene = dataclasses.replace(scene, document=describe_scene(scene))
+        return Simulation.from_scene(scene, self.mesh)
+
+    def build(self):
+        """The built model (mesh, quality, system) without running: for inspection."""
+        from gdem_fracture.model_builder import build_model
+
+        return build_model(self.scene, self.mesh)
+
+    def check(self) -> dict:
+        """Validate scene and mesh and choose the step, run nothing: n_tets, n_bonds, dt, n_steps, ..."""
+        from gdem_fracture.loads.nodal import resolve_loads
+        from gdem_fracture.run import choose_time_step, resolve_gauges
+
+        model = self.build()
+        resolve_loads(model.system, self.scene.loads)
+        resolve_gauges(model.system, self.scene.output.gauges)
+        dt, stable = choose_time_step(self.scene, model.system)
+        s = model.system
+        return {"n_tets": s.n_tets, "n_bonds": s.n_bonds, "n_nodes": s.n_nodes, "mode": s.kind, "dt": dt,
+                "dt_stable": stable.dt_stable, "limited_by": stable.describe(),
+                "n_steps": int(np.ceil(self.scene.time.end / dt * (1 - 1e-12)))}
+
+    def run(self, t_end: float | None = None, progress: bool | None = True, *, out=None, log=None, resume: bool = False,
+            overwrite: bool = False, stop_after_outputs: int | None = None) -> "Results":
+        """Run to ``t_end`` (default the scene's end time) into folder ``out`` (default a fresh temporary
+        folder), and return its :class:`Results`. ``progress``: a progress bar on stderr (None: the scene's
+        ``output.progress``). ``log``: a print-like function for the run's report
+        lines (default silent). ``resume=True`` continues the run in ``out`` from its checkpoint.
+        A folder holding another run's results is refused unless ``overwrite=True`` (which removes
+        them, ``fields/`` included); a folder another run is writing to is always refused.
+        Raises InputError for bad input and UnstableRunError (results so far kept) for an unstable run."""
+        from gdem_fracture.checkpoint import read_checkpoint
+        from gdem_fracture.run import execute
+
+        scene = self.scene
+        if t_end is not None:
+            scene = dataclasses.replace(scene, time=dataclasses.replace(scene.time, end=float(t_end)),
+                                        document=_with_end(scene.document, float(t_end)))
+        checkpoint = self.checkpoint
+        if resume or checkpoint is not None:
+            from gdem_fracture.resume_policy import check_resume
+
+            if resume:
+                if out is None and self.folder is None:
+                    raise InputError("run(resume=True) needs the folder of the run to continue", "pass out=FOLDER")
+                checkpoint = read_checkpoint(Path(out or self.folder))
+            # only what cannot change the past may differ from the checkpointed scene
+            check_resume(checkpoint["scenario_document"], scene.document, dt=float(checkpoint["dt"]),
+                         checkpoint_time=float(checkpoint["time"]))
+        if out is None:
+            out = self.folder or Path(tempfile.mkdtemp(prefix=f"gdem-{scene.name}-"))
+        execute(scene, Path(out), mesh=self.mesh, checkpoint=checkpoint, progress=progress, log=log,
+                stop_after_outputs=stop_after_outputs, overwrite=overwrite or self.restart)
+        return Results.open(out)
+
+
+def _with_end(document: dict, end: float) -> dict:
+    doc = json.loads(json.dumps(document, default=str))
+    doc.setdefault("time", {})["end"] = end
+    return doc
+
+
+def _override_list(overrides) -> list[str]:
+    if not overrides:
+        return []
+    if isinstance(overrides, dict):
+        return [f"{k}={_toml_value(v)}" for k, v in overrides.items()]
+    return list(overrides)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise InputError(f"override value {v!r} is not a number, text, list or table", "pass plain values")
+
+
+def _check_material(m: MaterialSpec) -> None:
+    for key, value in (("density", m.density), ("young_modulus", m.young_modulus)):
+        if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+            raise InputError(f"material {key} must be a positive number (SI), got {value!r}",
+                             "give density in kg/m^3 and young_modulus in Pa")
+    if not (-1.0 < m.poisson_ratio < 0.5):
+        raise InputError(f"material poisson_ratio must lie in (-1, 0.5), got {m.poisson_ratio!r}",
+                         "give e.g. poisson_ratio = 0.3")
+
+
+def describe_scene(scene: Scenario) -> dict:
+    """A JSON-able description of a scene built from Python (stored in results.h5 and checkpoints)."""
+    def plain(v):
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            return {"type": type(v).__name__, **{f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)
+                                                 if f.name != "document"}}
+        if isinstance(v, dict):
+            return {str(k): plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        if isinstance(v, (str, int, float, bool)) or v is None:
+            return v
+        if isinstance(v, np.ndarray):
+            return v.tolist()
+        return getattr(v, "name", type(v).__name__)  # a law object: its name
+
+    return {"built_from": "python", **{k: v for k, v in plain(scene).items() if k != "type"}}
+
+
+# ----------------------------------------------------------------------------- results
+@dataclass
+class Fields:
+    """One field snapshot: time (s), displacement and velocity (n_nodes, 3) of the system's nodes."""
+
+    time: float
+    displacement: np.ndarray
+    velocity: np.ndarray
+
+
+class Results:
+    """A finished (or stopped) run read from its folder: ``summary`` (summary.json), ``series``
+    (time, energies, momentum, impulse, reactions, gauges as arrays; ``names`` of reactions and
+    gauges), ``sections`` (positions, axis, velocity, displacement), ``reference``, ``deletions``
+    (one array per field), ``fields(i)`` and ``to_hdf5(path)``."""
+
+    def __init__(self, path: Path, summary: dict, series: dict, names: dict, sections: dict, reference: dict,
+                 deletions: dict, snapshots: list[str], attrs: dict):
+        self.path, self.summary, self.series, self.names = path, summary, series, names
+        self.sections, self.reference, self.deletions = sections, reference, deletions
+        self._snapshots, self.attrs = snapshots, attrs
+
+    @classmethod
+    def open(cls, folder) -> "Results":
+        """Read the run in ``folder`` (its results.h5 and summary.json)."""
+        import h5py
+
+        folder = Path(folder)
+        h5 = folder / "results.h5"
+        if not h5.is_file():
+            raise InputError(f"{folder} holds no results.h5", "give the folder of a run (gdem run --out DIR)")
+        summary = json.loads((folder / "summary.json").read_text()) if (folder / "summary.json").is_file() else {}
+        with h5py.File(h5, "r") as f:
+            series = {k: f["series"][k][()] for k in f["series"]} if "series" in f else {}
+            names = {k: [str(x) for x in f["series"][k].attrs["names"]] for k in f.get("series", {})
+                     if "names" in f["series"][k].attrs}
+            sections = {}
+            if "sections" in f:
+                sections = {k: f["sections"][k][()] for k in f["sections"]}
+                sections["axis"] = str(f["sections"].attrs.get("axis", "z"))
+            reference = {k: f["reference"][k][()] for k in f["reference"]} if "reference" in f else {}
+            deletions = {k: f["deletions"][k][()] for k in f["deletions"]} if "deletions" in f else {}
+            attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
+        snapshots = sorted(p.relative_to(folder).as_posix() for p in (folder / "fields").glob("*.h5")) \
+            if (folder / "fields").is_dir() else []
+        return cls(folder, summary, series, names, sections, reference, deletions, snapshots, attrs)
+
+    @property
+    def status(self) -> str:
+        return self.summary.get("status") or str(self.attrs.get("status", ""))
+
+    @property
+    def errors(self) -> dict:
+        """The errors against the scene's reference (summary["errors"])."""
+        return self.summary.get("errors", {})
+
+    def gauge(self, name: str) -> np.ndarray:
+        """The series of the gauge called ``name`` (m)."""
+        return self.series["gauges"][:, self._index("gauges", name)]
+
+    def reaction(self, name: str) -> np.ndarray:
+        """(n_out, 3) force (N) of the prescribed-velocity load called ``name`` on the body."""
+        return self.series["reactions"][:, self._index("reactions", name)]
+
+    def _index(self, kind: str, name: str) -> int:
+        names = self.names.get(kind, [])
+        if name not in names:
+            raise KeyError(f"no {kind[:-1]} '{name}' in this run (has: {', '.join(names) or 'none'})")
+        return names.index(name)
+
+    @property
+    def n_fields(self) -> int:
+        return len(self._snapshots)
+
+    def fields(self, i: int) -> Fields:
+        """Field snapshot ``i`` (0-based, negative counts from the end)."""
+        import h5py
+
+        with h5py.File(self.path / self._snapshots[i], "r") as f:
+            return Fields(float(f.attrs["time"]), f["displacement"][()], f["velocity"][()])
+
+    def to_hdf5(self, path) -> Path:
+        """Copy the run's results.h5 to ``path``."""
+        path = Path(path)
+        shutil.copyfile(self.path / "results.h5", path)
+        return path
+
+    def __repr__(self):
+        return (f"Results({str(self.path)!r}, status={self.status!r}, records={len(self.series.get('time', []))}, "
+                f"fields={self.n_fields})")
+
+
+__all__ = ["Simulation", "Results", "Fields", "Bond", "Material", "Model", "Time", "Output", "Reference",
+           "Traction", "Velocity", "Failure", "Gauge", "RandomField", "Box", "Plane", "Group", "Constant",
+           "SmoothRamp", "HalfSine", "ThesisPulse", "Table", "rod", "notched_beam", "dcb", "as_tet_mesh",
+           "describe_scene"]

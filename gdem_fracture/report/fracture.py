@@ -1,0 +1,693 @@
+"""The fracture report of a finished notched-beam or DCB run.
+
+``gdem run`` calls :func:`fracture_summary` at the end of every run: for a scene meshed by the
+``notched_beam`` or ``dcb`` generator it analyses the run folder and writes
+
+* a ``fracture`` block into ``summary.json`` and the same numbers into ``fracture_report.json``:
+  errors against the references, the energy checks (ledger, dissipated energy against G_c x
+  the crack area), the kinetic/internal energy ratio before the peak, the added mass, the
+  damping work, where the crack started and how far it ran;
+* with ``[output] plots = true``, the figures (:mod:`gdem_fracture.report.fracture_plots`):
+  ``load_deflection.png``, ``load_cmod.png`` (notched beam), ``dcb_loglog.png``,
+  ``crack_length.png``, ``energies.png`` and ``damage.png`` (3-D render of the bond damage).
+
+References, always for the scene's own geometry:
+
+* notched beam (three-point bending): :func:`gdem_fracture.reference.cohesive_beam.cohesive_reference`,
+  the implicit computation of the same cohesive-crack model on the scene's span, depth,
+  thickness, notch and material, with the law parameters of the ligament bonds; the published
+  points of Petersson's beam (774 N at 0.365 mm, 598 N at 0.607 mm, code_aster ssnp166) only
+  when the scene IS Petersson's beam (span, depth, notch depth, E, nu), otherwise the report
+  says there is no published reference for this geometry;
+* DCB: corrected beam theory (``reference.fracture``) for the scene's arms, crack and material,
+  with the G_c of the interface bonds.
+
+The report reads what it needs from the run folder (``summary.json``, ``results.h5``, the last
+``checkpoint.h5`` and field snapshot). It needs a velocity load named ``load`` and a gauge named
+``deflection`` (notched beam; a gauge ``cmod`` is used if present), or loads ``load_top`` and a
+gauge ``opening`` (DCB). Run it again on a folder with ``python -m gdem_fracture.report.fracture
+RUN_DIR``.
+"""
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import math
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from gdem_fracture.reference.cohesive_beam import REFERENCE_MESH, cohesive_reference, reference_mesh, softening_of
+from gdem_fracture.reference.fracture import (
+    CHI_KANNINEN,
+    PETERSSON,
+    dcb_crack_length,
+    dcb_initiation_load,
+    dcb_load_displacement,
+    fit_power_law,
+    interpolate_curve,
+    petersson_errors,
+)
+
+REPORT_NAME = "fracture_report.json"
+#: mesh generator -> (kind of report, face group the crack runs along)
+FRACTURE_GENERATORS = {"notched_beam": ("notched_beam", "ligament"), "dcb": ("dcb", "interface")}
+#: the floors the full scenarios are held to
+PETERSSON_TOLERANCE = 0.05
+DCB_PEAK_TOLERANCE = 0.03
+DCB_EXPONENT_TOLERANCE = 0.05
+
+
+# ============================================================================ reading a run
+def read_run(run_dir, summary: dict | None = None) -> dict:
+    """Everything the reports need from a run folder (SI units); ``summary``: the run's summary
+    dict if at hand (else summary.json is read)."""
+    run_dir = Path(run_dir)
+    summary = summary if summary is not None else json.loads((run_dir / "summary.json").read_text())
+    data = {"dir": run_dir, "summary": summary}
+    with h5py.File(run_dir / "results.h5", "r", locking=False) as f:
+        raw = f["scenario"][()]
+        data["scenario"] = json.loads(raw.decode() if isinstance(raw, bytes) else raw)
+        src = str(f["scenario"].attrs.get("source", "") or "")
+        data["source_dir"] = Path(src).parent if src else run_dir
+        s = f["series"]
+        for k in ("time", "kinetic", "tet_strain", "bond", "dissipated", "released", "contact", "damping",
+                  "external_work", "balance_residual"):
+            data[k] = s[k][...] if k in s else np.zeros_like(s["time"][...])
+        data["reactions"] = s["reactions"][...]
+        data["reaction_names"] = [str(n) for n in s["reactions"].attrs.get("names", [])]
+        data["gauges"] = s["gauges"][...]
+        data["gauge_names"] = [str(n) for n in s["gauges"].attrs.get("names", [])]
+        dele = {}
+        if "deletions" in f:
+            for k in f["deletions"]:
+                dele[k] = f["deletions"][k][...]
+        data["deletions"] = dele
+    return data
+
+
+def load_curve(data, load_name: str) -> np.ndarray:
+    """Force (N) the named velocity-load set applies to the body, along its load direction."""
+    if load_name not in data["reaction_names"]:
+        raise KeyError(f"no velocity load named {load_name!r} in {data['reaction_names']}")
+    doc_loads = [ld for ld in data["scenario"].get("loads", []) if ld.get("name") == load_name]
+    d = np.asarray(doc_loads[0]["direction"], float) if doc_loads else np.array([0.0, 1.0, 0.0])
+    d = d / np.linalg.norm(d)
+    return data["reactions"][:, data["reaction_names"].index(load_name), :] @ d
+
+
+def gauge(data, name: str) -> np.ndarray:
+    if name not in data["gauge_names"]:
+        raise KeyError(f"no gauge named {name!r} in {data['gauge_names']}")
+    return data["gauges"][:, data["gauge_names"].index(name)]
+
+
+def _load_and_gauge(data, load_name: str, gauge_name: str, what: str):
+    """(load curve, gauge curve) the ``what`` report is read from, or a ValueError saying which is missing."""
+    try:
+        return load_curve(data, load_name), gauge(data, gauge_name)
+    except KeyError as exc:
+        raise ValueError(f"the {what} report needs a velocity load named '{load_name}' and a gauge named "
+                         f"'{gauge_name}' ({exc.args[0]})") from None
+
+
+def internal_energy(data) -> np.ndarray:
+    return data["tet_strain"] + data["bond"] + data["contact"]
+
+
+def kinetic_ratio(data, until: int | None = None, threshold: float = 0.01) -> float:
+    """max kinetic / internal energy over the records with internal energy above ``threshold`` x
+    its maximum (the engine's ``kinetic_ratio_max`` convention), up to record ``until``."""
+    U = internal_energy(data)
+    k = data["kinetic"]
+    n = len(U) if until is None else until + 1
+    on = np.flatnonzero(U[:n] > threshold * U.max())
+    return float(np.max(k[on] / U[on])) if on.size else math.nan
+
+
+def generator_geometry(doc_mesh: dict) -> dict:
+    """The [mesh] values of a built-in generator with the builder's defaults filled in."""
+    import importlib
+
+    from gdem_fracture.mesh import MESH_BUILDERS
+
+    module, fn = MESH_BUILDERS[doc_mesh["generator"]]
+    sig = inspect.signature(getattr(importlib.import_module(module), fn))
+    return {**{k: p.default for k, p in sig.parameters.items()},
+            **{k: v for k, v in doc_mesh.items() if k != "generator"}}
+
+
+def _rebuild(data):
+    """(scenario, model) of the run, rebuilt from its stored document (deterministic mesh)."""
+    from gdem_fracture.model_builder import build_model
+    from gdem_fracture.scenario import parse_scenario
+
+    sc = parse_scenario(data["scenario"], data["source_dir"])
+    return sc, build_model(sc)
+
+
+# ============================================================================ the law on the crack path
+def path_mask(system, mesh, group: str) -> np.ndarray:
+    """(n_bonds,) bool: the bonds whose face is in face group ``group`` (the crack path)."""
+    from gdem_fracture.scene import GroupSelector
+    from gdem_fracture.selectors import face_mask
+
+    tri = system.mesh_node[system.assembly.bonds.nodes[:, 0, :]]
+    return face_mask(mesh, tri, GroupSelector(group))
+
+
+def path_parameters(system, on: np.ndarray) -> tuple[dict, bool]:
+    """(law parameters of the bonds ``on`` (their mean where they vary), True if they are uniform)."""
+    out, uniform = {}, True
+    for name, v in system.law_parameters.items():
+        a = np.broadcast_to(np.asarray(v, dtype=np.float64), on.shape)[on]
+        out[name] = float(a.mean()) if a.size else float(np.max(v))
+        if a.size and np.ptp(a) > 1e-12 * max(abs(out[name]), 1e-300):
+            uniform = False
+    return out, uniform
+
+
+def law_mode_one(law, params: dict) -> dict:
+    """Mode-I fracture energy (J/m^2) and strength (Pa) of a bond law with ``params``."""
+    G = float(law.fracture_energy(params, 1.0, 0.0, 0.0))
+    for key in ("strength_normal", "sigma_c", "sigma_max", "strength"):
+        if key in params:
+            return {"law": law.name, "G_c": G, "strength": float(params[key]), "parameters": dict(params)}
+    return {"law": law.name, "G_c": G, "strength": math.nan, "parameters": dict(params)}
+
+
+def crack_path_law(system, mesh, group: str) -> dict:
+    """The law on the crack path (face group ``group``) and how the other bonds differ."""
+    on = path_mask(system, mesh, group)
+    params, uniform = path_parameters(system, on)
+    info = law_mode_one(system.law, params)
+    off = np.zeros(on.shape, bool)
+    for name, v in system.law_parameters.items():
+        a = np.broadcast_to(np.asarray(v, dtype=np.float64), on.shape)
+        off |= np.abs(a - params[name]) > 1e-12 * max(abs(params[name]), 1e-300)
+    info["crack_path"] = {"group": group, "bonds_on_path": int(on.sum()), "path_parameters_uniform": uniform,
+                          "bonds_with_other_parameters": int((off & ~on).sum())}
+    return info
+
+
+# ============================================================================ energies from the log
+def _checkpoint_state(run_dir):
+    path = Path(run_dir) / "checkpoint.h5"
+    if not path.exists():
+        return None
+    with h5py.File(path, "r", locking=False) as f:
+        return {"time": float(f.attrs["time"]), "u": f["state/u"][...],
+                "law_state": f["history/law_state"][...], "active": f["history/active"][...]}
+
+
+def _deleted_bond_energy(data, system, G_c: float) -> dict:
+    """Energy the deleted bonds dissipated vs G_c x their area (the law's own check)."""
+    d = data["deletions"]
+    if not d or len(d.get("bond", [])) == 0:
+        return {"n_deleted": 0}
+    ids = d["bond"].astype(np.int64)
+    area = system.assembly.bonds.area[ids]
+    dis = d["dissipated"]
+    return {"n_deleted": int(ids.size), "deleted_area_m2": float(area.sum()),
+            "deleted_dissipated_J": float(dis.sum()), "G_c_x_deleted_area_J": float(G_c * area.sum()),
+            "deleted_energy_ratio": float(dis.sum() / (G_c * area.sum()))}
+
+
+def _common(data, ip: int) -> dict:
+    s = data["summary"]
+    ext = float(data["external_work"][-1])
+    return {
+        "kinetic_ratio_prepeak": kinetic_ratio(data, ip),
+        "added_mass_fraction": (s.get("mass_scaling") or {}).get("added_fraction", 0.0),
+        "damping_alpha": s.get("damping_alpha", 0.0),
+        "damping_work_J": float(data["damping"][-1]),
+        "damping_work_over_external": float(data["damping"][-1] / ext) if ext else math.nan,
+        "energy_balance_error": s.get("energy_balance_error"),
+        "dissipated_J": float(data["dissipated"][-1]),
+        "wall_time_s": s.get("wall_time_s"), "n_steps": s.get("n_steps"), "n_tets": s.get("n_tets"),
+        "dt": s.get("dt"), "loop_time_s": s.get("loop_time_s"),
+    }
+
+
+# ============================================================================ notched beam
+def published_reference(geom: dict, E: float, nu: float) -> dict:
+    """Is this beam Petersson's (the published points apply)? {"available", "reason" | "source"}."""
+    P = PETERSSON
+    for name, value, ref in (("span", geom["span"], P["span"]), ("depth", geom["depth"], P["depth"]),
+                             ("notch_depth", geom["notch_depth"], P["notch_depth"]),
+                             ("young_modulus", E, P["E"]), ("poisson_ratio", nu, P["nu"])):
+        if abs(float(value) - ref) > 1e-6 * abs(ref):
+            return {"available": False, "reason": f"no published reference for this geometry: {name} = {float(value):g}, "
+                    f"Petersson's beam has {ref:g}"}
+    if abs(float(geom.get("overhang", 0.0))) > 1e-6 * P["span"]:
+        return {"available": False, "reason": f"no published reference for this geometry: overhang = "
+                f"{float(geom['overhang']):g} m, Petersson's beam has none"}
+    return {"available": True, "source": P["source"],
+            "thickness_scale": float(geom["thickness"]) / P["thickness"]}
+
+
+def _three_point_bending(doc: dict) -> str | None:
+    """None if the scene is loaded like the implicit reference (the load_line pushed down, the
+    bottom support lines held), else why not."""
+    groups = {}
+    for ld in doc.get("loads", []):
+        sel = ld.get("nodes") or {}
+        if ld.get("kind") == "velocity" and "group" in sel:
+            groups[sel["group"]] = ld
+    missing = [g for g in ("load_line", "support_left_line", "support_right_line") if g not in groups]
+    if missing:
+        return "the implicit reference models three-point bending (velocity loads on the groups load_line, " \
+               f"support_left_line, support_right_line); this scene has none on {', '.join(missing)}"
+    return None
+
+
+def _plane_strain(doc: dict) -> bool:
+    """Front and back faces held in z (plane strain) rather than free (plane stress)."""
+    held = set()
+    for ld in doc.get("loads", []):
+        sel = ld.get("nodes") or {}
+        if ld.get("kind") == "velocity" and sel.get("group") in ("front", "back") and "z" in ld.get("components", []):
+            held.add(sel["group"])
+    return held == {"front", "back"}
+
+
+def _hinge_share(mesh, depth: float) -> float:
+    """Share of the ligament's lumped (node-pair) area on the top line y = depth, under the load:
+    in three-point bending that is the compressive hinge about which the two halves rotate, so
+    its node pairs never open and the ligament cannot separate completely; the rest of the
+    ligament can, and then dissipates G_F x (1 - share) x ligament area."""
+    tris = mesh.groups["ligament"].entities
+    p = mesh.points[tris]
+    a = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    top = np.abs(p[:, :, 1] - depth) < 1e-9 * max(depth, 1.0)
+    return float((a[:, None] / 3.0 * top).sum() / a.sum())
+
+
+def _beam_crack(data, geom) -> dict:
+    d = data["deletions"]
+    a = geom["notch_depth"]
+    if not d or len(d.get("time", [])) == 0:
+        return {"crack_started_at": None, "crack_on_ligament_fraction": math.nan, "crack_length_final_m": 0.0}
+    order = np.argsort(d["time"], kind="stable")
+    x, y, tt = d["x"][order], d["y"][order], d["time"][order]
+    width = max(geom.get("band_width") or 0.04, 1e-9)
+    first = (float(x[0]), float(y[0]))
+    near = np.abs(x) <= 0.5 * width
+    tip = np.maximum.accumulate(np.where(near, y, a))
+    return {
+        "crack_started_at": first, "crack_start_time_s": float(tt[0]),
+        "crack_start_distance_to_notch_tip_m": float(math.hypot(first[0], first[1] - a)),
+        "crack_on_ligament_fraction": float(np.mean(np.abs(x) < 1e-6)),
+        "crack_in_band_fraction": float(np.mean(near)),
+        "crack_max_offset_m": float(np.max(np.abs(x))),
+        "crack_length_final_m": float(tip[-1] - a),
+        "crack_length_over_ligament": float((tip[-1] - a) / (geom["depth"] - a)),
+        "crack_history": {"time": tt.tolist(), "length": (tip - a).tolist()},
+    }
+
+
+def _process_zone(data, system, law, G_c: float, geom) -> dict:
+    """Damage up the ligament at the last checkpoint: dissipated / G_c of the bonds on the
+    ligament plane (1 = separated) against height, where the most damaged ligament bond is,
+    how far up softening has started (> 1 % of G_c) and the share of the energy the
+    ligament bonds dissipated."""
+    ck = _checkpoint_state(data["dir"])
+    if ck is None:
+        return {}
+    names = [s.name for s in law.state]
+    b = system.assembly.bonds
+    X = system.reference
+    c = X[:, b.nodes[:, 0, :]].mean(axis=2)
+    area = b.area
+    st = ck["law_state"]
+    if "dissipated" in names:
+        w = st[names.index("dissipated")]  # (3, nb) J/m^2 at the three points
+        frac = np.clip(w.mean(axis=0) / G_c, 0.0, 1.0)
+        energy = (w * (area / 3.0)[None, :]).sum(axis=0)
+    elif law.damage_state:
+        frac = st[names.index(law.damage_state)].mean(axis=0)
+        energy = np.zeros(b.n)
+    else:
+        return {}
+    deleted = data["deletions"].get("bond", np.zeros(0, np.int64)).astype(np.int64)
+    frac[deleted] = 1.0
+    if deleted.size:
+        energy[deleted] = data["deletions"]["dissipated"]
+    lig = np.abs(c[0]) < 1e-6 * max(geom["span"], 1.0)
+    a = geom["notch_depth"]
+    yl, fl = c[1, lig], frac[lig]
+    order = np.argsort(yl)
+    yl, fl = yl[order], fl[order]
+    soft = yl[fl > 0.01]
+    tot = float(energy.sum())
+    return {
+        "process_zone_time_s": ck["time"],
+        "ligament_profile": {"y": yl.tolist(), "dissipated_fraction": fl.tolist()},
+        "most_damaged_ligament_bond_height_m": float(yl[np.argmax(fl)] - a) if yl.size else math.nan,
+        "softening_front_m": float(soft.max() - a) if soft.size else 0.0,
+        "ligament_energy_share": float(energy[lig].sum() / tot) if tot > 0 else math.nan,
+        "damage_decreases_up_the_ligament": bool(np.all(np.diff(
+            np.maximum.accumulate(fl[::-1])[::-1]) <= 1e-12)) if fl.size else False,
+    }
+
+
+def cohesive_reference_cached(run_dir, law: dict, geom: dict, material: dict, plane_strain: bool,
+                              ref_mesh: dict, d_max: float) -> dict:
+    """:func:`cohesive_reference` for the run's material, crack-path law and beam geometry,
+    cached in the run folder (``cohesive_reference.npz``)."""
+    path = Path(run_dir) / "cohesive_reference.npz"
+    softening = softening_of(law["law"])
+    g = {k: float(geom.get(k) or 0.0) for k in ("span", "depth", "thickness", "notch_depth", "notch_width",
+                                                  "overhang", "band_width")}
+    key = json.dumps([law["G_c"], law["strength"], softening, material["young_modulus"], material["poisson_ratio"],
+                      g, bool(plane_strain), ref_mesh, d_max])
+    if path.exists():
+        z = np.load(path, allow_pickle=False)
+        if str(z["key"]) == key:
+            return {"deflection": z["deflection"], "P": z["P"], "softening": softening,
+                    "mesh": json.loads(str(z["mesh"])), "geometry": json.loads(str(z["geometry"]))}
+    band_width = ref_mesh.get("band_width", REFERENCE_MESH["band_width"] * g["depth"] / 0.2)
+    ref = cohesive_reference(E=material["young_modulus"], nu=material["poisson_ratio"], f_t=law["strength"],
+                             G_F=law["G_c"], softening=softening, span=g["span"], depth=g["depth"],
+                             thickness=g["thickness"], notch_depth=g["notch_depth"], notch_width=g["notch_width"],
+                             overhang=g["overhang"], element_size=ref_mesh["element_size"],
+                             band_size=ref_mesh["band_size"], band_width=band_width, d_max=d_max,
+                             plane_strain=plane_strain)
+    np.savez(path, deflection=ref["deflection"], P=ref["P"], key=key, mesh=json.dumps(ref["mesh"]),
+             geometry=json.dumps(ref["geometry"]))
+    return ref
+
+
+def notched_beam_analysis(data, model=None, with_reference: bool = True, reference_mesh_sizes: dict | None = None):
+    """(errors dict, series, system) of a notched-beam run."""
+    doc = data["scenario"]
+    geom = generator_geometry(doc["mesh"])
+    mat = doc["material"]
+    P, dfl = _load_and_gauge(data, "load", "deflection", "notched-beam")
+    cmod = gauge(data, "cmod") if "cmod" in data["gauge_names"] else None
+    t = data["time"]
+    ip = int(np.argmax(P))
+    if model is None:
+        _, model = _rebuild(data)
+    system = model.system
+    law = crack_path_law(system, model.mesh, "ligament")
+    lig_area = (geom["depth"] - geom["notch_depth"]) * geom["thickness"]
+    published = published_reference(geom, float(mat["young_modulus"]), float(mat["poisson_ratio"]))
+    out = {
+        "kind": "notched_beam",
+        "geometry": {k: geom[k] for k in ("span", "depth", "thickness", "notch_depth", "notch_width", "overhang")},
+        "law": law["law"], "G_F": law["G_c"], "f_t": law["strength"], "crack_path": law["crack_path"],
+        "peak_load_N": float(P[ip]), "deflection_at_peak_m": float(dfl[ip]), "time_at_peak_s": float(t[ip]),
+        "published_reference": published,
+        "final_deflection_m": float(dfl[-1]),
+        **_common(data, ip),
+        "damping_work_over_external_at_peak": float(data["damping"][ip] / data["external_work"][ip])
+        if data["external_work"][ip] else math.nan,
+        "G_F_x_ligament_J": law["G_c"] * lig_area,
+        "dissipated_over_GF_ligament": float(data["dissipated"][-1] / (law["G_c"] * lig_area)),
+    }
+    if published["available"]:
+        errs = petersson_errors(dfl, P, thickness=geom["thickness"])
+        U = np.maximum(internal_energy(data), 1e-300)
+        out.update({
+            "reference_points": errs,
+            "load_error_0365": errs[0]["relative_error"], "load_error_0607": errs[1]["relative_error"],
+            "kinetic_ratio_at_points": [float(np.interp(e["deflection"], dfl, data["kinetic"] / U))
+                                        if dfl[-1] >= e["deflection"] else math.nan for e in errs],
+            "floor": {"tolerance": PETERSSON_TOLERANCE,
+                      "met": bool(all(abs(e["relative_error"]) <= PETERSSON_TOLERANCE for e in errs))},
+        })
+    else:
+        out["reference_points"] = []
+    if cmod is not None:
+        out["cmod_at_peak_m"] = float(cmod[ip])
+        out["final_cmod_m"] = float(cmod[-1])
+    hinge = _hinge_share(model.mesh, geom["depth"])
+    out["ligament_hinge_share"] = hinge
+    out["dissipated_over_GF_ligament_off_hinge"] = float(
+        data["dissipated"][-1] / (law["G_c"] * lig_area * (1.0 - hinge)))
+    out.update(_deleted_bond_energy(data, system, law["G_c"]))
+    out.update(_beam_crack(data, geom))
+    out.update(_process_zone(data, system, system.law, law["G_c"], geom))
+    series = {"time": t, "P": P, "deflection": dfl, "cmod": cmod}
+    if with_reference:
+        why_not = _three_point_bending(doc)
+        if why_not:
+            out["cohesive_reference"] = {"available": False, "reason": why_not}
+        else:
+            try:
+                out.update(_against_cohesive_reference(data, law, geom, mat, dfl, P, ip, published,
+                                                       reference_mesh_sizes, series))
+            except Exception as exc:  # the report must not fail because of the side computation
+                out["cohesive_reference"] = {"available": False, "reason": f"failed: {exc!r}"}
+    return out, series, system
+
+
+def _against_cohesive_reference(data, law, geom, mat, dfl, P, ip, published, sizes, series) -> dict:
+    sizes = dict(sizes) if sizes else reference_mesh(geom["depth"], REFERENCE_MESH)
+    d_max = max(1.0e-3, 1.05 * 0.607e-3) if published["available"] else 1.05 * max(float(dfl.max()), 1e-9)
+    ref = cohesive_reference_cached(data["dir"], law, geom, mat, _plane_strain(data["scenario"]), sizes, d_max)
+    series["reference"] = ref
+    i_ref = int(np.argmax(ref["P"]))
+    d_peak = float(ref["deflection"][i_ref])
+    info = {"available": True, "peak_load_N": float(ref["P"][i_ref]), "deflection_at_peak_m": d_peak,
+            "mesh": ref["mesh"], "softening": ref["softening"], "geometry": ref["geometry"],
+            "law_parameters": {"f_t": law["strength"], "G_F": law["G_c"]}}
+    out = {"cohesive_reference": info, "run_vs_cohesive_reference_peak": float(P[ip] / ref["P"][i_ref] - 1.0)}
+    # the curve at fixed fractions of the reference's peak deflection: any beam
+    at = []
+    for f in (0.5, 1.0, 1.5, 2.0):
+        d_at = f * d_peak
+        r = interpolate_curve(ref["deflection"], ref["P"], d_at)
+        if not math.isfinite(r):  # beyond the reference's range (the run's largest deflection)
+            continue
+        m = interpolate_curve(dfl, P, d_at)
+        at.append({"deflection_m": d_at, "reference_N": r, "measured_N": m,
+                   "relative_error": float(m / r - 1.0) if r and math.isfinite(m) and math.isfinite(r) else math.nan})
+    out["run_vs_cohesive_reference_at"] = at
+    if published["available"]:  # at the published points' deflections too
+        for key, d_at in (("0365", 0.365e-3), ("0607", 0.607e-3)):
+            r = interpolate_curve(ref["deflection"], ref["P"], d_at)
+            m = interpolate_curve(dfl, P, d_at)
+            info[f"load_{key}"] = r
+            out[f"run_vs_cohesive_reference_{key}"] = float(m / r - 1.0) if r and math.isfinite(m) else math.nan
+    return out
+
+
+# ============================================================================ DCB
+def _smoothed_peak(x, P, ref, window: float = 0.1e-3) -> dict:
+    """Peak of the load averaged over a ``window`` of opening (m): the raw maximum of an explicit
+    run includes the first dynamic overshoot of the crack start."""
+    if x.size < 3 or x.max() <= window:
+        return {}
+    grid = np.linspace(0.0, x.max(), 2000)
+    order = np.argsort(x, kind="stable")
+    Pg = np.interp(grid, x[order], P[order])
+    n = max(int(round(window / (grid[1] - grid[0]))), 1)
+    Ps = np.convolve(Pg, np.ones(n) / n, mode="same")
+    k = int(np.argmax(Ps[n:-n])) + n if Ps.size > 2 * n else int(np.argmax(Ps))
+    return {"peak_load_smoothed_N": float(Ps[k]), "opening_at_smoothed_peak_m": float(grid[k]),
+            "peak_error_smoothed": float(Ps[k] / ref - 1.0), "smoothing_window_m": window}
+
+
+def dcb_analysis(data, model=None):
+    """(errors dict, series, system) of a DCB run."""
+    doc = data["scenario"]
+    geom = generator_geometry(doc["mesh"])
+    E = float(doc["material"]["young_modulus"])
+    nu = float(doc["material"]["poisson_ratio"])
+    plane_strain = _plane_strain(doc)
+    Ep = E / (1 - nu**2) if plane_strain else E
+    B, h, a0, L = geom["width"], geom["arm_thickness"], geom["crack_length"], geom["length"]
+    P, op = _load_and_gauge(data, "load_top", "opening", "DCB")
+    if model is None:
+        _, model = _rebuild(data)
+    system = model.system
+    law = crack_path_law(system, model.mesh, "interface")
+    G = law["G_c"]
+    t = data["time"]
+    ip = int(np.argmax(P))
+    Pc = dcb_initiation_load(a0, Ep, B, h, G)
+    Pc_simple = dcb_initiation_load(a0, Ep, B, h, G, chi=0.0)
+    out = {
+        "kind": "dcb", "law": law["law"], "G_c": G, "strength": law["strength"], "crack_path": law["crack_path"],
+        "geometry": {"length": L, "arm_thickness": h, "width": B, "crack_length": a0},
+        "E_beam_theory": Ep, "plane_strain": plane_strain,
+        "peak_load_N": float(P[ip]), "opening_at_peak_m": float(op[ip]),
+        "cbt_peak_load_N": Pc, "simple_beam_peak_load_N": Pc_simple, "chi": CHI_KANNINEN,
+        "peak_error": float(P[ip] / Pc - 1.0),
+        **_smoothed_peak(op, P, Pc),
+        **_common(data, ip),
+        "G_c_x_interface_J": G * B * (L - a0),
+        "dissipated_over_Gc_interface": float(data["dissipated"][-1] / (G * B * (L - a0))),
+    }
+    # crack front from the deletion log: largest x of the deleted interface bonds so far
+    d = data["deletions"]
+    front = np.full(t.shape, a0)
+    if d and len(d.get("time", [])):
+        order = np.argsort(d["time"], kind="stable")
+        on = np.abs(d["y"][order] - h) < 1e-6 * max(L, h)
+        tt, xx = d["time"][order][on], d["x"][order][on]
+        if tt.size:
+            run_max = np.maximum.accumulate(xx)
+            k = np.searchsorted(tt, t, side="right")
+            front = np.where(k > 0, np.maximum(a0, run_max[np.maximum(k - 1, 0)]), a0)
+        out["deleted_interface_fraction"] = float(on.mean())
+        out["crack_started_at"] = (float(d["x"][order][0]), float(d["y"][order][0]))
+    out["crack_length_final_m"] = float(front[-1])
+    # propagation branch: after the peak, crack front between a0 + 2 elements and L - 2.5 h
+    es = geom.get("element_size") or h / 3.0
+    post = np.arange(t.size) > ip
+    branch = post & (front >= a0 + 2 * es) & (front <= L - 2.5 * h) & (P > 0) & (op > 0)
+    out["propagation_points"] = int(branch.sum())
+    if branch.sum() >= 5:
+        n_fit = fit_power_law(op[branch], P[branch])
+        ref = dcb_load_displacement(op[branch], a0, Ep, B, h, G)
+        out.update({
+            "propagation_exponent": n_fit,
+            "propagation_exponent_error": float(abs(n_fit + 0.5) / 0.5),
+            "propagation_load_error_mean": float(np.mean(np.abs(P[branch] / ref - 1.0))),
+            "propagation_load_error_max": float(np.max(np.abs(P[branch] / ref - 1.0))),
+            "propagation_opening_range_m": [float(op[branch].min()), float(op[branch].max())],
+            "crack_length_vs_beam_theory_mean_m": float(np.mean(np.abs(
+                front[branch] - dcb_crack_length(P[branch], Ep, B, h, G)))),
+        })
+    out["floor"] = {"peak_tolerance": DCB_PEAK_TOLERANCE, "exponent_tolerance": DCB_EXPONENT_TOLERANCE,
+                    "met": bool(abs(out["peak_error"]) <= DCB_PEAK_TOLERANCE
+                                and out.get("propagation_exponent_error", math.inf) <= DCB_EXPONENT_TOLERANCE)}
+    out.update(_deleted_bond_energy(data, system, G))
+    series = {"time": t, "P": P, "opening": op, "front": front, "branch": branch}
+    return out, series, system
+
+
+# ============================================================================ report entry
+def report(run_dir, render: bool = True, with_reference: bool = True, merge_summary: bool = True,
+           reference_mesh: dict | None = None, figures: bool = True, model=None, summary: dict | None = None) -> dict:
+    """Analyse a finished notched-beam or DCB run folder: errors, fracture_report.json, a
+    ``fracture`` block in its summary.json (``merge_summary``) and (``figures``) the figures.
+    ``model``: the run's model (mesh + system) if at hand, else it is rebuilt from the stored
+    scenario; ``summary``: the run's summary dict if at hand. Returns the errors dict."""
+    t0 = time.perf_counter()
+    data = read_run(run_dir, summary)
+    gen = data["scenario"]["mesh"]["generator"]
+    run_dir = Path(run_dir)
+    if gen not in FRACTURE_GENERATORS:
+        raise ValueError(f"{run_dir}: not a fracture scenario (mesh generator {gen!r}; the report knows "
+                         f"{', '.join(FRACTURE_GENERATORS)})")
+    if gen == "notched_beam":
+        res, series, system = notched_beam_analysis(data, model=model, with_reference=with_reference,
+                                                    reference_mesh_sizes=reference_mesh)
+    else:
+        res, series, system = dcb_analysis(data, model=model)
+    figs = []
+    if figures:
+        from gdem_fracture.report import fracture_plots as fp
+
+        if gen == "notched_beam":
+            figs = fp.plot_notched_beam(run_dir, res, series)
+            window = ((-0.125 * res["geometry"]["span"], -1.0, -1.0), (0.125 * res["geometry"]["span"], 1.0, 1.0))
+        else:
+            figs = fp.plot_dcb(run_dir, res, series)
+            window = None
+        figs.append(fp.plot_energies(run_dir, data))
+        if render:
+            try:
+                G = res.get("G_F", res.get("G_c"))
+                res["render"] = fp.render_damage_png(data, system, system.law, G, run_dir / "damage.png",
+                                                     window=window, scale=100.0 if gen == "notched_beam" else 5.0)
+                figs.append(run_dir / "damage.png")
+            except Exception as exc:  # no display / VTK problems must not lose the numbers
+                res["render_error"] = repr(exc)
+    res["figures"] = [str(Path(p).name) for p in figs]
+    res["report_time_s"] = time.perf_counter() - t0
+    (run_dir / REPORT_NAME).write_text(json.dumps(jsonable(res), indent=2) + "\n")
+    if merge_summary:
+        summ = json.loads((run_dir / "summary.json").read_text())
+        summ["fracture"] = fracture_block(res)
+        (run_dir / "summary.json").write_text(json.dumps(jsonable(summ), indent=2) + "\n")
+    return res
+
+
+def fracture_block(res: dict) -> dict:
+    """The ``fracture`` block of summary.json: the report without its long series."""
+    return jsonable({k: v for k, v in res.items() if k not in ("crack_history", "ligament_profile")})
+
+
+def fracture_summary(out, scenario, summary: dict, model=None, log=print) -> dict:
+    """End-of-run hook of ``gdem run``, called once results.h5 is closed and before summary.json
+    is written: for a notched-beam or DCB scene in particle mode, the fracture report of the run
+    folder ``out`` (fracture_report.json; the figures with ``[output] plots = true``); returns
+    ``summary`` with its ``fracture`` block (the caller writes summary.json). Other scenes (another
+    mesh generator, continuum mode, bonds that cannot fail) and runs that recorded nothing:
+    ``summary`` unchanged. Never raises: a failed report is recorded as ``fracture.error``."""
+    if scenario.mesh.generator not in FRACTURE_GENERATORS or scenario.model.kind != "particles" \
+            or scenario.failure.criterion is None or not summary.get("energy_ledger_J"):
+        return summary
+    try:
+        res = report(out, render=scenario.output.plots, figures=scenario.output.plots, model=model,
+                     summary=summary, merge_summary=False)
+    except Exception as exc:
+        log(f"gdem: warning: the fracture report failed ({type(exc).__name__}: {exc})")
+        return dict(summary, fracture={"error": f"{type(exc).__name__}: {exc}"})
+    summary = dict(summary, fracture=fracture_block(res))
+    for line in describe(res):
+        log(f"  {line}")
+    return summary
+
+
+def describe(res: dict) -> list[str]:
+    """One or two lines of the report for the run's log."""
+    if res["kind"] == "notched_beam":
+        pub = res["published_reference"]
+        if pub["available"]:
+            first = (f"fracture: load at 0.365 mm {_pct(res['load_error_0365'])}, at 0.607 mm "
+                     f"{_pct(res['load_error_0607'])} of Petersson's points (floor 5 %: "
+                     f"{'met' if res['floor']['met'] else 'NOT met'})")
+        else:
+            first = f"fracture: {pub['reason']}"
+        ref = res.get("cohesive_reference") or {}
+        second = (f"fracture: peak {res['peak_load_N']:.4g} N, {_pct(res['run_vs_cohesive_reference_peak'])} of the "
+                  f"implicit same-law reference ({ref['peak_load_N']:.4g} N)" if ref.get("available")
+                  else f"fracture: peak {res['peak_load_N']:.4g} N; implicit reference: {ref.get('reason', 'not computed')}")
+        return [first, second]
+    return [f"fracture: peak {res['peak_load_N']:.4g} N, {_pct(res['peak_error'])} of corrected beam theory "
+            f"({res['cbt_peak_load_N']:.4g} N); propagation exponent "
+            f"{res.get('propagation_exponent', math.nan):.3f} (-0.5)"]
+
+
+def _pct(x) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{x:+.1%}"
+
+
+def jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return jsonable(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m gdem_fracture.report.fracture",
+                                 description="Fracture report of finished notched-beam / DCB run folders.")
+    ap.add_argument("runs", nargs="+", help="finished run folders")
+    ap.add_argument("--no-render", action="store_true", help="no 3-D damage render")
+    ap.add_argument("--no-figures", action="store_true", help="numbers only")
+    args = ap.parse_args(argv)
+    for r in args.runs:
+        res = report(r, render=not args.no_render, figures=not args.no_figures)
+        print(json.dumps(fracture_block(res), indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
