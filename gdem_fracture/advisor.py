@@ -38,6 +38,9 @@ from gdem_fracture.errors import InputError
 
 #: largest mesh (tets) for the static estimate (one sparse direct solve, 12 dofs per tet)
 MAX_STATIC_TETS = 40_000
+#: wall seconds of a run's plots (matplotlib: the run's figures; the default scenario's took 0.7 s
+#: on the idle development machine, 2 s on the busy one: wall time with and without [output] plots)
+PLOTS_SECONDS = 1.0
 
 
 @dataclass
@@ -52,7 +55,8 @@ class KOption:
     dt: float  # s, safety_factor x dt_stable
     limiting_part: str
     steps: int  # to the scenario's end time
-    seconds: float  # estimated loop time on one core
+    seconds: float  # estimated loop time (steps and output steps, as gdem run takes them, its thread count)
+    wall_seconds: float | None = None  # predicted wall time of gdem run (summary.json wall_time_s)
 
     @property
     def softening(self) -> float:
@@ -76,11 +80,15 @@ class Advice:
     young_modulus: float
     safety_factor: float
     t_end: float
-    ns_per_tet_step: float  # measured full step, one thread
+    ns_per_tet_step: float  # measured full step as gdem run takes it (fused when it qualifies, its threads)
     current: KOption | None
     target_softening: float
     recommended: KOption | None
     notes: list[str] = field(default_factory=list)
+    threads: int = 1
+    setup_seconds: float = 0.0  # measured: mesh (cache or gmsh), system, stable step (what gdem run does first)
+    output_seconds: float = 0.0  # measured overhead of one output step (energies, ledger, sections)
+    finish_seconds: float = 0.0  # field snapshots (measured) and plots (PLOTS_SECONDS)
 
 
 def bond_compliance(points, tets, kn: float, kt: float, axis: int) -> float:
@@ -101,12 +109,18 @@ def _stiffness_override(law, params: dict, K: float) -> str:
     return f"bond.stiffness={K!r}"
 
 
-def step_seconds(system, scenario, dt: float, steps: int | None = None) -> float:
+def step_seconds(system, scenario, dt: float, steps: int | None = None, as_run: bool = False) -> float:
     """Measured wall seconds of one full explicit step (forces, loads, Verlet, ledger) on this thread.
 
     Times ``steps`` steps of a fresh integrator with the scenario's loads after a short warm-up
-    (kernels are compiled or loaded from numba's cache by then).
+    (kernels are compiled or loaded from numba's cache by then). ``as_run``: the steps as
+    ``gdem run`` takes them -- ``advance_to`` (the fused step when the scene qualifies), the
+    scenario's damping and the run's thread count -- instead of one ``step()`` at a time.
     """
+    return _run_costs(system, scenario, dt, steps, outputs=0)[0] if as_run else _staged_step(system, scenario, dt, steps)
+
+
+def _staged_step(system, scenario, dt, steps):
     from gdem_fracture.integrator import ExplicitIntegrator
     from gdem_fracture.loads.nodal import resolve_loads
 
@@ -119,6 +133,71 @@ def step_seconds(system, scenario, dt: float, steps: int | None = None) -> float
     for _ in range(steps):
         integ.step()
     return (time.perf_counter() - t0) / steps
+
+
+def _run_costs(system, scenario, dt, steps=None, outputs: int | None = None) -> tuple[float, float, int]:
+    """(seconds per step, seconds of one output step's overhead, threads), measured as gdem run
+    takes them: ``advance_to`` over whole output intervals with the run's thread count, then what
+    the run does at an output step (ledger, sections). The system is used on a copy of its
+    masses and law state (kernels are warm afterwards)."""
+    import numba
+
+    from gdem_fracture.integrator import ExplicitIntegrator
+    from gdem_fracture.kernels import threads_for
+    from gdem_fracture.loads.nodal import resolve_loads
+
+    tractions, velocities = resolve_loads(system, scenario.loads)
+    threads = threads_for(system.n_tets)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    history = {k: np.copy(v) for k, v in system.history().items()}
+    try:
+        integ = ExplicitIntegrator(system, tractions, velocities, dt, damping=scenario.model.damping)
+        integ.advance_to(5 * dt)
+        steps = steps or max(50, min(2000, int(4e6 / max(system.n_tets, 1))))
+        t0 = time.perf_counter()
+        integ.advance_to(integ.state.time + (steps + 0.25) * dt)
+        per_step = (time.perf_counter() - t0) / steps
+        overhead = 0.0
+        k = max(1, int(round(scenario.time.output_interval / dt)))
+        if outputs is None:  # about half a second of output intervals, 3 to 20 of them
+            outputs = max(3, min(20, int(0.5 / max(k * per_step + 1e-3, 1e-9))))
+        if outputs:
+            sampler = None
+            spec = scenario.output
+            if spec.sections:
+                from gdem_fracture.sampling import section_average_matrix
+
+                sampler = section_average_matrix(system.mesh, system.cells, system.n_nodes, spec.section_axis,
+                                                 list(spec.sections))
+            t0 = time.perf_counter()
+            for _ in range(outputs):
+                integ.advance_to(integ.state.time + (k + 0.25) * dt)
+                integ.measure()
+                integ.reactions()
+                if sampler is not None:
+                    _ = (sampler @ integ.state.v.T, sampler @ integ.state.u.T)
+            overhead = max(0.0, (time.perf_counter() - t0) / outputs - k * per_step)
+    finally:
+        numba.set_num_threads(before)
+        system.restore_history(history)
+    return per_step, overhead, threads
+
+
+def _snapshot_seconds(system) -> float:
+    """Measured wall seconds of one field snapshot (fields/NNNNN.h5 and fields.xdmf) of ``system``."""
+    import tempfile
+    from pathlib import Path
+
+    from gdem_fracture.output.results_file import write_field_snapshot
+    from gdem_fracture.output.xdmf import write_xdmf
+
+    u = np.zeros((3, system.n_nodes))
+    with tempfile.TemporaryDirectory(prefix="gdem-advise-") as tmp:
+        t0 = time.perf_counter()
+        name = write_field_snapshot(Path(tmp), 0, 0.0, u, u)
+        write_xdmf(Path(tmp) / "fields.xdmf", "results.h5", system.n_nodes, system.n_tets, [(0.0, name)])
+        return time.perf_counter() - t0
 
 
 def advise(path, overrides=(), target_softening: float = 0.005, static: bool = True, log=print,
@@ -135,6 +214,7 @@ def advise(path, overrides=(), target_softening: float = 0.005, static: bool = T
                          "give e.g. --target-softening 0.005 for 0.5 %")
     overrides = list(overrides)
     sc = load_scenario(path, overrides)
+    t_setup = time.perf_counter()
     mesh = build_mesh(sc)
     q = mesh_quality(mesh)
     axis = "xyz".index(q["axis"])
@@ -145,23 +225,51 @@ def advise(path, overrides=(), target_softening: float = 0.005, static: bool = T
         notes.append(f"the scenario fixes dt = {sc.time.dt:g} s; the options below use the automatic step "
                      f"({safety:g} x dt_stable)")
     system = build_system(sc, mesh)
+    import numba
+
+    from gdem_fracture.kernels import threads_for
+
+    numba.set_num_threads(threads_for(system.n_tets))  # as gdem run (the stable step's kernels too)
+    if sc.time.mass_scaling_dt:  # as gdem run does (the step and its cost change with the masses)
+        from gdem_fracture.stable_dt import mass_scaling
+
+        mass_scaling(system, sc.time.mass_scaling_dt, safety)
+    t_setup = time.perf_counter() - t_setup  # + the stable step of the scenario's K, below
     cost = {}
+    n_out = int(round(t_end / sc.time.output_interval))
+    spec_out = sc.output
+    field_every = int(round(spec_out.field_interval / sc.time.output_interval)) if spec_out.field_interval > 0 else 0
+    n_fields = n_out // field_every if field_every else 0
 
     def option_for(system_k, K, soft_S, soft_static) -> KOption:
+        t0 = time.perf_counter()
         st = stable_time_step(system_k)
+        t_stable = time.perf_counter() - t0
         dt = safety * st.dt_stable
         steps = int(math.ceil(t_end / dt))
+        # the step gdem run takes: the scenario's dt (for its own K), or the automatic one shortened
+        # to whole steps per output interval
+        dt_run = sc.time.dt if sc.time.dt is not None and "step" not in cost else \
+            sc.time.output_interval / math.ceil(sc.time.output_interval / dt * (1.0 - 1e-12))
+        steps_run = int(math.ceil(t_end / dt_run * (1 - 1e-12)))
         if "step" not in cost:  # the step cost does not depend on K
-            cost["step"] = step_seconds(system_k, sc, dt)
+            cost["step"], cost["output"], cost["threads"] = _run_costs(system_k, sc, dt_run)
+            cost["setup"] = t_setup + t_stable
+            cost["finish"] = n_fields * _snapshot_seconds(system_k) + (PLOTS_SECONDS if spec_out.plots else 0.0)
+        loop = steps_run * cost["step"] + n_out * cost["output"]
         return KOption(K=K, multiple=K * 1.0e-3 / E, softening_S=soft_S, softening_static=soft_static,
                        dt_stable=st.dt_stable, dt=dt, limiting_part=st.limiting_part, steps=steps,
-                       seconds=steps * cost["step"])
+                       seconds=loop, wall_seconds=cost["setup"] + loop + cost["finish"])
+
+    def timing():
+        return dict(threads=cost["threads"], setup_seconds=cost["setup"], output_seconds=cost["output"],
+                    finish_seconds=cost["finish"])
 
     if system.kind == "continuum":
         opt = option_for(system, math.inf, 1.0, 1.0)
         notes.append("continuum mode: shared nodes and no bonds, so no bond softening")
         return Advice(sc.name, "continuum", "-", system.n_tets, 0, q["axis"], 0.0, E, safety, t_end,
-                      cost["step"] / system.n_tets * 1e9, opt, target_softening, None, notes)
+                      cost["step"] / system.n_tets * 1e9, opt, target_softening, None, notes, **timing())
 
     law = bond_law(sc)
     params = dict(law.parameter_values(sc.bond.parameters))
@@ -203,19 +311,30 @@ def advise(path, overrides=(), target_softening: float = 0.005, static: bool = T
     C_t = C / scale  # every stiffness scales with K
     sc_t = load_scenario(path, overrides + [_stiffness_override(law, params, K_t)])
     system_t = build_system(sc_t, mesh)
+    if sc.time.mass_scaling_dt:
+        from gdem_fracture.stable_dt import mass_scaling
+
+        mass_scaling(system_t, sc.time.mass_scaling_dt, safety)
     recommended = option_for(system_t, K_t, 1.0 / (1.0 + E * C_t), r_t)
     return Advice(sc.name, "particles", law.name, system.n_tets, system.n_bonds, q["axis"], S_d, E, safety, t_end,
-                  cost["step"] / system.n_tets * 1e9, current, s, recommended, notes)
+                  cost["step"] / system.n_tets * 1e9, current, s, recommended, notes, **timing())
 
 
 def format_advice(a: Advice) -> str:
     """Human-readable summary (what ``gdem advise`` prints)."""
     L = []
+    def cost_line(o: KOption) -> str:
+        return (f"      loop about {o.seconds:.3g} s ({a.ns_per_tet_step:.3g} ns per tet-step measured on "
+                f"{a.threads} thread(s), {1e3 * a.output_seconds:.3g} ms per output step); predicted wall time of "
+                f"gdem run {o.wall_seconds:.3g} s (setup {a.setup_seconds:.2g} s, snapshots and plots "
+                f"{a.finish_seconds:.2g} s)")
+
     if a.mode == "continuum":
         c = a.current
         L.append(f"{a.scenario}: {a.n_tets} tets, continuum mode (no bonds, no softening)")
         L.append(f"  dt_stable = {c.dt_stable:.4g} s, dt = {c.dt:.4g} s ({a.safety_factor:g} x): {c.steps} steps "
-                 f"to t = {a.t_end:g} s, about {c.seconds:.2g} s on one core")
+                 f"to t = {a.t_end:g} s")
+        L.append(cost_line(c))
         L += [f"  note: {n}" for n in a.notes]
         return "\n".join(L)
     L.append(f"{a.scenario}: {a.n_tets} tets, {a.n_bonds} bonds ({a.law}), long axis {a.axis}, "
@@ -229,7 +348,8 @@ def format_advice(a: Advice) -> str:
         L.append(f"      E_eff/E = {o.softening_S:.5f} (S formula), {st} (static): softening "
                  f"{100 * (1 - o.softening):.3f} %, waves {100 * -o.speed_change:.3f} % slower")
         L.append(f"      dt_stable = {o.dt_stable:.4g} s (set by the {o.limiting_part}), dt = {o.dt:.4g} s "
-                 f"({a.safety_factor:g} x): {o.steps} steps to t = {a.t_end:g} s, about {o.seconds:.2g} s on one core")
+                 f"({a.safety_factor:g} x): {o.steps} steps to t = {a.t_end:g} s")
+        L.append(cost_line(o))
 
     block("this scenario", a.current)
     if a.recommended is not None:

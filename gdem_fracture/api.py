@@ -35,32 +35,17 @@ import numpy as np
 
 from gdem_fracture.errors import InputError
 from gdem_fracture.mesh.tet_mesh import TetMesh
-from gdem_fracture.scene import (
-    BondSpec,
-    BoxSelector,
-    Constant,
-    FailureSpec,
-    Gauge,
-    GroupSelector,
-    HalfSine,
-    MaterialSpec,
-    MeshSpec,
-    ModelSpec,
-    OutputSpec,
-    PlaneSelector,
-    RandomField,
-    ReferenceSpec,
-    Scenario,
-    SmoothRamp,
-    Table,
-    ThesisPulse,
-    TimeSpec,
-    TractionLoad,
-    VelocityLoad,
-)
+from gdem_fracture import scene as _scene
 
-# short public names of the engine's value types (gdem_fracture.scene)
-Box, Plane, Group = BoxSelector, PlaneSelector, GroupSelector
+# the engine's value types (gdem_fracture.scene), under their public names
+BondSpec, FailureSpec, MaterialSpec, MeshSpec, ModelSpec = (_scene.BondSpec, _scene.FailureSpec, _scene.MaterialSpec,
+                                                            _scene.MeshSpec, _scene.ModelSpec)
+OutputSpec, ReferenceSpec, Scenario, TimeSpec = _scene.OutputSpec, _scene.ReferenceSpec, _scene.Scenario, _scene.TimeSpec
+TractionLoad, VelocityLoad, RandomField, Gauge = _scene.TractionLoad, _scene.VelocityLoad, _scene.RandomField, _scene.Gauge
+BondRegion = _scene.BondRegion
+Constant, SmoothRamp, HalfSine, ThesisPulse, Table = (_scene.Constant, _scene.SmoothRamp, _scene.HalfSine,
+                                                      _scene.ThesisPulse, _scene.Table)
+Box, Plane, Group = _scene.BoxSelector, _scene.PlaneSelector, _scene.GroupSelector
 Material, Model, Time, Output, Reference = MaterialSpec, ModelSpec, TimeSpec, OutputSpec, ReferenceSpec
 Traction, Velocity, Failure = TractionLoad, VelocityLoad, FailureSpec
 
@@ -116,7 +101,9 @@ class Bond:
     ``failure``: None takes the law's default (damage laws fail where their damage reaches 1,
     others never); ``Failure(criterion=None)`` switches failure off; ``Failure("critical_opening",
     {...})`` picks a criterion. ``unbonded``: interior faces left without a bond (a pre-crack);
-    ``fields``: parameter name -> RandomField (per-bond values).
+    ``fields``: parameter name -> RandomField (per-bond values). ``regions``: BondRegion s whose
+    faces get their own parameters of the same law (later regions override earlier ones), e.g.
+    ``BondRegion(Group("ligament"), {"strength_normal": 4 * f_t}, outside=True)`` (a crack path).
     """
 
     law: object = "linear_elastic"
@@ -124,6 +111,7 @@ class Bond:
     failure: FailureSpec | None = None
     unbonded: object = None
     fields: dict = field(default_factory=dict)
+    regions: tuple = ()
 
     def law_object(self):
         import constitutive
@@ -137,6 +125,13 @@ class Bond:
                              "pass e.g. Bond('linear_elastic', {...}) or Bond(MY_LAW, {...})")
         return self.law
 
+    @staticmethod
+    def _si(key, value, units, material):
+        """A parameter value in SI: ``{"multiple_of_E": n, "per_length": h}`` is n E / h (N/m^3)."""
+        if isinstance(value, dict) and units.get(key) == "N/m^3" and set(value) == {"multiple_of_E", "per_length"}:
+            return value["multiple_of_E"] * material.young_modulus / value["per_length"]
+        return value
+
     def specs(self, material: MaterialSpec) -> tuple[BondSpec, FailureSpec]:
         """The validated engine specs (BondSpec, FailureSpec) of this bond."""
         from constitutive.failure import default_criterion, get_criterion
@@ -145,20 +140,26 @@ class Bond:
         units = {p.name: p.unit for p in law.parameters}
         given = {}
         for key, value in self.parameters.items():
-            if isinstance(value, dict) and units.get(key) == "N/m^3" and set(value) == {"multiple_of_E", "per_length"}:
-                value = value["multiple_of_E"] * material.young_modulus / value["per_length"]
-            given[key] = value
+            given[key] = self._si(key, value, units, material)
         for key, fld in self.fields.items():
             if not isinstance(fld, RandomField):
                 raise InputError(f"bond field '{key}' must be a RandomField", "pass fields={'strength': RandomField(...)}")
             given.setdefault(key, fld.a if fld.distribution != "uniform" else 0.5 * (fld.a + fld.b))
         values = _law_error(lambda: law.parameter_values(given), "bond")
+        regions = []
+        for i, r in enumerate(self.regions):
+            if not isinstance(r, BondRegion):
+                raise InputError(f"bond region {i} must be a BondRegion, got {type(r).__name__}",
+                                 "pass regions=(BondRegion(faces, {parameter: value}), ...)")
+            own = {k: self._si(k, v, units, material) for k, v in r.parameters.items()}
+            merged = _law_error(lambda: law.parameter_values({**given, **own}), f"bond regions.{i}")
+            regions.append(dataclasses.replace(r, parameters={k: merged[k] for k in own}))
         law_file = None
         name = law.name
         if isinstance(self.law, str) and self.law.startswith("file:"):
             law_file, name = Path(self.law[5:]).resolve(), self.law
         bond = BondSpec(law=name if isinstance(self.law, str) else law, parameters=values, law_file=law_file,
-                        unbonded=self.unbonded, fields=dict(self.fields))
+                        unbonded=self.unbonded, fields=dict(self.fields), regions=tuple(regions))
         if self.failure is None:
             crit = default_criterion(law)
             return bond, FailureSpec(criterion=crit.name if crit else None)
@@ -188,7 +189,8 @@ class Simulation:
 
     def __init__(self, mesh, material: MaterialSpec, *, time: TimeSpec, bond: Bond | None = None, loads=(),
                  model: ModelSpec | None = None, output: OutputSpec | None = None,
-                 reference: ReferenceSpec | None = None, name: str = "simulation", description: str = ""):
+                 reference: ReferenceSpec | None = None, recorders=(), name: str = "simulation",
+                 description: str = ""):
         tet_mesh = as_tet_mesh(mesh)
         if not isinstance(material, MaterialSpec):
             raise InputError(f"material must be a gdem_fracture.Material, got {type(material).__name__}",
@@ -208,6 +210,7 @@ class Simulation:
                          bond=bond_spec, loads=tuple(loads), time=time, output=output or OutputSpec(progress=False, plots=False),
                          reference=reference or ReferenceSpec(), failure=failure)
         self._init(dataclasses.replace(scene, document=describe_scene(scene)), tet_mesh)
+        self.recorders = list(recorders)
 
     def _init(self, scene: Scenario, mesh: TetMesh | None = None, checkpoint: dict | None = None,
               folder: Path | None = None):
@@ -216,6 +219,7 @@ class Simulation:
         self.checkpoint = checkpoint
         self.folder = folder
         self.restart = False  # resume of a run stopped before its first checkpoint: start it again there
+        self.recorders = []  # more series recorders (gdem_fracture.recording.SeriesRecorder)
 
     @classmethod
     def from_scene(cls, scene: Scenario, mesh=None) -> "Simulation":
@@ -278,7 +282,9 @@ class Simulation:
         scene = dataclasses.replace(self.scene, **parts)
         if scene.document.get("built_from") == "python":
             scene = dataclasses.replace(scene, document=describe_scene(scene))
-        return Simulation.from_scene(scene, self.mesh)
+        sim = Simulation.from_scene(scene, self.mesh)
+        sim.recorders = list(self.recorders)
+        return sim
 
     def build(self):
         """The built model (mesh, quality, system) without running: for inspection."""
@@ -286,14 +292,17 @@ class Simulation:
 
         return build_model(self.scene, self.mesh)
 
-    def check(self) -> dict:
-        """Validate scene and mesh and choose the step, run nothing: n_tets, n_bonds, dt, n_steps, ..."""
+    def check(self, force: bool = False) -> dict:
+        """Validate scene and mesh and choose the step, run nothing: n_tets, n_bonds, dt, n_steps, ...
+        Implausible scenes (gdem_fracture.plausibility) raise InputError unless ``force``."""
         from gdem_fracture.loads.nodal import resolve_loads
+        from gdem_fracture.plausibility import check_plausible
         from gdem_fracture.run import choose_time_step, resolve_gauges
 
         model = self.build()
         resolve_loads(model.system, self.scene.loads)
         resolve_gauges(model.system, self.scene.output.gauges)
+        check_plausible(self.scene, model.system, force=force)  # steps, memory, bond stiffness: before the Lanczos
         dt, stable = choose_time_step(self.scene, model.system)
         s = model.system
         return {"n_tets": s.n_tets, "n_bonds": s.n_bonds, "n_nodes": s.n_nodes, "mode": s.kind, "dt": dt,
@@ -301,13 +310,14 @@ class Simulation:
                 "n_steps": int(np.ceil(self.scene.time.end / dt * (1 - 1e-12)))}
 
     def run(self, t_end: float | None = None, progress: bool | None = True, *, out=None, log=None, resume: bool = False,
-            overwrite: bool = False, stop_after_outputs: int | None = None) -> "Results":
+            overwrite: bool = False, force: bool = False, stop_after_outputs: int | None = None) -> "Results":
         """Run to ``t_end`` (default the scene's end time) into folder ``out`` (default a fresh temporary
         folder), and return its :class:`Results`. ``progress``: a progress bar on stderr (None: the scene's
         ``output.progress``). ``log``: a print-like function for the run's report
         lines (default silent). ``resume=True`` continues the run in ``out`` from its checkpoint.
         A folder holding another run's results is refused unless ``overwrite=True`` (which removes
-        them, ``fields/`` included); a folder another run is writing to is always refused.
+        them, ``fields/`` included); a folder another run is writing to is always refused. ``force``: run
+        beyond the plausibility limits (steps, wall time, memory, mesh size) instead of refusing.
         Raises InputError for bad input and UnstableRunError (results so far kept) for an unstable run."""
         from gdem_fracture.checkpoint import read_checkpoint
         from gdem_fracture.run import execute
@@ -330,7 +340,8 @@ class Simulation:
         if out is None:
             out = self.folder or Path(tempfile.mkdtemp(prefix=f"gdem-{scene.name}-"))
         execute(scene, Path(out), mesh=self.mesh, checkpoint=checkpoint, progress=progress, log=log,
-                stop_after_outputs=stop_after_outputs, overwrite=overwrite or self.restart)
+                stop_after_outputs=stop_after_outputs, overwrite=overwrite or self.restart, recorders=self.recorders,
+                force=force)
         return Results.open(out)
 
 
@@ -483,7 +494,9 @@ class Results:
                 f"fields={self.n_fields})")
 
 
-__all__ = ["Simulation", "Results", "Fields", "Bond", "Material", "Model", "Time", "Output", "Reference",
+from gdem_fracture.recording import SeriesRecorder  # noqa: E402  (a public base class)
+
+__all__ = ["SeriesRecorder", "Simulation", "Results", "Fields", "Bond", "BondRegion", "Material", "Model", "Time", "Output", "Reference",
            "Traction", "Velocity", "Failure", "Gauge", "RandomField", "Box", "Plane", "Group", "Constant",
            "SmoothRamp", "HalfSine", "ThesisPulse", "Table", "rod", "notched_beam", "dcb", "as_tet_mesh",
            "describe_scene"]

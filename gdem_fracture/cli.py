@@ -1,12 +1,18 @@
 """The ``gdem`` command.
 
-    gdem run SCENARIO.toml [--set section.key=value ...] [--out DIR] [--overwrite] [--no-progress] [--debug]
+    gdem run SCENARIO.toml [--set section.key=value ...] [--out DIR] [--overwrite] [--no-progress] [--force] [--debug]
     gdem run --resume DIR [--set time.end=...]   (continue a stopped run from its checkpoint)
-    gdem check SCENARIO.toml [--set ...]
+    gdem check SCENARIO.toml [--set ...] [--force]   (validate, estimate steps, wall time and memory)
     gdem study STUDY.toml [--quick] [--out DIR] [--reuse]   (the thesis reproduction study, issue 3)
     gdem advise SCENARIO.toml [--target-softening 0.005] [--set ...]
 
-Exit codes: 0 success, 2 bad input (one line, no traceback; --debug shows it),
+check and run refuse an implausible scenario before it costs anything (more than 1e9 steps, 7 days
+of estimated wall time, the RAM available, 1e7 tets asked of a mesh generator, a bond stiffness at
+or below 1e-6 E per metre: the unit trap); the limits are GDEM_MAX_STEPS, GDEM_MAX_WALL_HOURS,
+GDEM_MAX_MEMORY_GB and GDEM_MAX_TETS, --force goes on with a warning (gdem_fracture/plausibility.py).
+
+Exit codes: 0 success, 2 bad input (one line, no traceback; --debug shows it; also a bond law that
+raises or returns NaN during the run, named with the bond, opening and time),
 3 run stopped as unstable (results written so far are kept), 130 interrupted by SIGINT (Ctrl-C),
 143 stopped by SIGTERM (results, summary and a checkpoint kept: continue with --resume DIR).
 """
@@ -31,6 +37,9 @@ def _parser() -> argparse.ArgumentParser:
         c.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                        help="override a scenario value (repeatable), e.g. --set bond.stiffness.multiple_of_E=10")
         c.add_argument("--debug", action="store_true", help="show the traceback of errors")
+        c.add_argument("--force", action="store_true",
+                       help="go on beyond the plausibility limits (steps, wall time, memory, mesh size, a unit-trap "
+                       "bond stiffness; gdem_fracture/plausibility.py), with a warning")
         if name == "run":
             c.add_argument("--out", default=None, help="output folder (default results/<scenario name>)")
             c.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -73,13 +82,23 @@ def _advise(args) -> int:
 
 
 def _check(args) -> int:
+    import numpy as np
+
     from gdem_fracture.loads.nodal import resolve_loads
     from gdem_fracture.model_builder import build_model
     from gdem_fracture.run import choose_time_step
     from gdem_fracture.scenario import load_scenario
 
+    from gdem_fracture.plausibility import check_plausible, describe_cost
+
     scenario = load_scenario(args.scenario, args.overrides)
+    check_plausible(scenario, force=args.force)  # a mesh target or a user dt beyond the limits: before meshing
     model = build_model(scenario)
+    import numba
+
+    from gdem_fracture.kernels import threads_for
+
+    numba.set_num_threads(threads_for(model.system.n_tets))  # as gdem run: a small scene on one thread
     resolve_loads(model.system, scenario.loads)
     scaled = ""
     if scenario.time.mass_scaling_dt:
@@ -90,14 +109,18 @@ def _check(args) -> int:
     from gdem_fracture.run import resolve_gauges
 
     resolve_gauges(model.system, scenario.output.gauges)
+    check_plausible(scenario, model.system, force=args.force)  # steps (Gershgorin), memory, stiffness: before the Lanczos
     dt, stable = choose_time_step(scenario, model.system)
     s = model.system
     if scenario.output.sections:
         from gdem_fracture.sampling import section_average_matrix
 
         section_average_matrix(s.mesh, s.cells, s.n_nodes, scenario.output.section_axis, scenario.output.sections)
+    n_steps = int(np.ceil(scenario.time.end / dt * (1 - 1e-12)))
+    cost = check_plausible(scenario, s, dt, n_steps, force=args.force, warn=None)
     print(f"{scenario.name}: valid. {s.n_tets} tets, {s.n_bonds} bonds ({s.kind}); {stable.describe()}; "
-          f"dt = {dt:.4g} s{scaled}, {int(scenario.time.end / dt) + 1} steps to t = {scenario.time.end:g} s")
+          f"dt = {dt:.4g} s{scaled}, {n_steps} steps to t = {scenario.time.end:g} s")
+    print(f"  {describe_cost(cost)}")
     return EXIT_OK
 
 
@@ -113,7 +136,9 @@ def _run(args) -> int:
     else:
         sim = Simulation.from_toml(args.scenario, args.overrides)
         out = Path(args.out) if args.out else Path("results") / sim.scene.name
-    sim.run(progress=False if args.no_progress else None, out=out, log=print, overwrite=args.overwrite)
+    # --force reaches the plausibility checks of the run (gdem_fracture/plausibility.py)
+    sim.run(progress=False if args.no_progress else None, out=out, log=print, overwrite=args.overwrite,
+            **({"force": True} if args.force else {}))
     return EXIT_OK
 
 

@@ -16,7 +16,9 @@ Base scenarios:
   ``gdem check`` on it takes a fraction of a second.
 
 Nothing here is evaluated either: edits are (dotted path, value) pairs, text edits are
-(old, new) string replacements, files are literal text or a named mesh from ``MESHES``.
+(old, new) string replacements, files are literal text, a named mesh from ``MESHES`` or a named
+user law file from ``LAWS`` (Python, which the cases that name it in ``[bond] law`` import, as
+any law file is).
 """
 from __future__ import annotations
 
@@ -59,7 +61,8 @@ class Case:
         original file text is used as it is (line numbers match the file).
     replace: ((old, new), ...) applied to the TOML text after the edits (``old`` must occur once).
     files: ((name, content), ...) written next to the scenario; content is text, or
-        "mesh:<kind>" for a mesh of :data:`MESHES`, or "dir:" for a folder.
+        "mesh:<kind>" for a mesh of :data:`MESHES`, "law:<kind>" for a user law file of
+        :data:`LAWS`, or "dir:" for a folder.
     args: extra CLI arguments; "{dir}" is replaced by the case's folder.
     command: "check" or "run" ("run" gets --no-progress).
     scenario: the scenario path given to the CLI (relative to the case's folder).
@@ -203,6 +206,33 @@ MESHES = {
     "tetra10": ("one 10-node (second-order) tet", _mesh_tetra10),
     "nan": ("the block with a NaN coordinate", _mesh_nan),
 }
+
+def _law_file(body: str, name: str) -> str:
+    """A user law file (one stiffness parameter, no state) whose traction() is ``body``."""
+    return ("import math\n\nfrom constitutive.law import Parameter, TractionSeparationLaw\n\n\n"
+            "def traction(dn, ds1, ds2, stiffness):\n" + body + "\n\n\n"
+            f"LAW = TractionSeparationLaw(name={name!r}, description='a misbehaving user law', parameters=("
+            "Parameter('stiffness', 'N/m^3', 'stiffness K', minimum=0.0),), state=(), traction=traction, "
+            "elastic_stiffness=lambda p: (p['stiffness'], p['stiffness']))\n")
+
+
+#: user law files: kind -> (description for docs/errors.md, file text)
+LAWS = {
+    "raises": ("a user law whose traction() raises ValueError once an opening exceeds 1e-13 m", _law_file(
+        "    if dn * dn + ds1 * ds1 + ds2 * ds2 > 1.0e-26:\n"
+        "        raise ValueError('opening beyond the table of this law')\n"
+        "    return stiffness * dn, stiffness * ds1, stiffness * ds2", "raising_law")),
+    "nan": ("a user law whose traction() returns NaN once an opening exceeds 1e-13 m", _law_file(
+        "    if dn * dn + ds1 * ds1 + ds2 * ds2 > 1.0e-26:\n"
+        "        return math.nan, 0.0, 0.0\n"
+        "    return stiffness * dn, stiffness * ds1, stiffness * ds2", "nan_law")),
+    "not-compilable": ("a user law whose traction() multiplies a float by a list (numba cannot compile it)", _law_file(
+        "    x = [dn, ds1]\n    return stiffness * x, stiffness * ds1, stiffness * ds2", "list_law")),
+    "wrong-arity": ("a user law whose traction() returns 2 values instead of 3", _law_file(
+        "    return stiffness * dn, stiffness * ds1", "short_law")),
+}
+_USER_LAW = (("bond.law", "file:law.py"),)
+_SHORT_RUN = (("time.end", 2.0e-6), ("output.plots", False))
 
 _BLOCK = (("mesh", {"generator": "file", "file": "block.vtu"}),)
 _BLOCK_FILE = (("block.vtu", "mesh:block"),)
@@ -441,6 +471,27 @@ CASES: tuple[Case, ...] = (
     Case("gauge-point-off-node", "a gauge point that is not at a mesh node",
          "gauge 'g' point [0.005, 0.0, 0.5]: the nearest node is at", base="block",
          edit=(("output.gauges", [{"name": "g", "point": [0.005, 0.0, 0.5], "direction": [0.0, 0.0, 1.0]}]),)),
+    # --- plausibility before cost (gdem_fracture/plausibility.py): refused before anything big is allocated
+    Case("dt-tiny", "a time step of 1e-30 s: 4e26 steps, refused before the mesh is built",
+         "4e+26 steps to t = 0.0004 s with dt = 1e-30 s, more than the limit of 1e+09 steps",
+         edit=(("time.dt", 1.0e-30),)),
+    Case("stiffness-huge", "a bond stiffness of 1e300 N/m^3: about 1e146 steps, refused before the stable-step Lanczos",
+         "steps to t = 0.0004 s with dt of about", edit=(("bond.stiffness", 1.0e300),)),
+    Case("stiffness-unit-trap", "the unit trap: the thesis's bond_stiffness = 72800 (N/mm^3) read as N/m^3",
+         "it looks like the unit trap", edit=(("bond.stiffness", 72800.0),)),
+    Case("mesh-too-many-tets", "a rod generator asked for 1e7 tets, refused before meshing",
+         "is asked for about 1e+07 tets", edit=(("mesh.n_tets", 10_000_000),)),
+    # --- user laws: the law's fault, named (law, bond, opening, time), not blamed on dt or the mesh
+    Case("user-law-not-compilable", "a user law numba cannot compile (found when the system is built)",
+         "numba cannot compile its traction()", base="block", edit=_USER_LAW, files=(("law.py", "law:not-compilable"),)),
+    Case("user-law-wrong-arity", "a user law returning 2 values instead of 3", "returns UniTuple(float64 x 2), not 3 numbers",
+         base="block", edit=_USER_LAW, files=(("law.py", "law:wrong-arity"),)),
+    Case("user-law-raises", "a user law that raises inside traction() during the run",
+         "bond law 'raising_law' (file <dir>/law.py) raised ValueError: opening beyond the table of this law at bond",
+         base="block", command="run", edit=_USER_LAW + _SHORT_RUN, files=(("law.py", "law:raises"),)),
+    Case("user-law-nan", "a user law that returns NaN during the run (found at the next output step, replayed)",
+         "bond law 'nan_law' (file <dir>/law.py) returned NaN (tn) at bond", base="block", command="run",
+         edit=_USER_LAW + _SHORT_RUN, files=(("law.py", "law:nan"),)),
     # --- output
     Case("output-not-writable", "an output folder that cannot be created (a file is in the way)",
          "cannot write to the output folder", command="run", files=(("blocker", "a file\n"),),
@@ -548,6 +599,8 @@ def prepare(case: Case, folder: Path) -> list[str]:
             target.mkdir(exist_ok=True)
         elif content.startswith("mesh:"):
             MESHES[content[5:]][1](target)
+        elif content.startswith("law:"):
+            target.write_text(LAWS[content[4:]][1], encoding="utf-8")
         else:
             target.write_text(content, encoding="utf-8")
     argv = [case.command, str(folder / case.scenario)]
@@ -624,6 +677,8 @@ def trigger(case: Case) -> str:
     for name, content in case.files:
         if content.startswith("mesh:"):
             parts.append(f"{name}: {MESHES[content[5:]][0]}")
+        elif content.startswith("law:"):
+            parts.append(f"{name}: {LAWS[content[4:]][0]}")
         elif content == "dir:":
             parts.append(f"{name}: a folder")
         else:

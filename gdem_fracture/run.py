@@ -1,5 +1,13 @@
-"""One run end to end: build, choose the step, integrate, record, compare, report (the driver
-behind :class:`gdem_fracture.api.Simulation`)."""
+"""One run end to end, the driver behind :class:`gdem_fracture.api.Simulation`.
+
+A run's phases, in the order :meth:`Run.go` takes them: build (mesh, system, loads, mass
+scaling), choose the step, open the outputs (results.h5 and the recorders of
+:mod:`gdem_fracture.recording`), step from output to output (each output step records, and
+may write a field snapshot and a checkpoint), finish (deletion log, reference comparison,
+plots, fracture report, summary.json). SIGINT / SIGTERM are polled between phases and output
+steps (:mod:`gdem_fracture.interrupts`); the output folder is claimed for the run
+(:mod:`gdem_fracture.output.run_folder`).
+"""
 from __future__ import annotations
 
 import json
@@ -10,19 +18,21 @@ from pathlib import Path
 import numpy as np
 
 import gdem_fracture
-from gdem_fracture.errors import GdemError, InputError, UnstableRunError
+from gdem_fracture.errors import InputError, UnstableRunError
 from gdem_fracture.interrupts import RunInterrupted
+from gdem_fracture.plausibility import check_plausible
+from gdem_fracture.quasi_static import kinetic_ratio_max, quasi_static_check
 from gdem_fracture.integrator import ExplicitIntegrator
 from gdem_fracture.loads.nodal import resolve_loads
 from gdem_fracture.model_builder import build_model
 from gdem_fracture.checkpoint import restore, write_checkpoint
-from gdem_fracture.output.results_file import ENERGY_NAMES, ResultsFile, write_field_snapshot
+from gdem_fracture.output.results_file import ENERGY_NAMES, ResultsFile
 from gdem_fracture.systems import DELETION_FIELDS
-from gdem_fracture.output.xdmf import write_xdmf
 from gdem_fracture.reference.comparison import compare_with_reference, momentum_errors
-from gdem_fracture.report.fracture import fracture_summary
-from gdem_fracture.sampling import section_average_matrix
+from gdem_fracture.recording import (FieldRecorder, GaugeRecorder, ReactionRecorder, SectionRecorder,
+                                     gauge_values, resolve_gauges)
 from gdem_fracture.scene import Scenario
+from gdem_fracture.stages import describe as stages_described
 from gdem_fracture.stable_dt import StableStep, mass_scaling, stable_time_step
 
 
@@ -76,14 +86,17 @@ def run_scenario(path=None, overrides=(), out=None, progress: bool | None = None
 
 
 def execute(scenario: Scenario, out, *, mesh=None, checkpoint: dict | None = None, progress: bool | None = None,
-            log=print, stop_after_outputs: int | None = None, overwrite: bool = False) -> dict:
+            log=print, stop_after_outputs: int | None = None, overwrite: bool = False, recorders=(),
+            force: bool = False) -> dict:
     """Build, choose the step, integrate, record, compare and report one run into folder ``out``.
 
     ``mesh``: a TetMesh given from Python (else the scenario's mesh is built); ``checkpoint``:
     a checkpoint read from ``out`` to continue from. Returns the summary dict (also written to
     out/summary.json). ``stop_after_outputs`` ends the run early after that many output steps
     (for tests of resuming). ``wall_time_s`` covers everything from here to the summary,
-    plots included.
+    plots included. ``recorders``: more :class:`~gdem_fracture.recording.SeriesRecorder` s.
+    ``force``: run even beyond the plausibility limits (steps, wall time, memory, mesh size:
+    :mod:`gdem_fracture.plausibility`), which otherwise refuse the run before it costs hours.
 
     The folder is claimed for this run (a lock; a folder holding another run's results is
     refused unless ``overwrite``), and SIGINT / SIGTERM end the run cleanly at the next output
@@ -94,331 +107,274 @@ def execute(scenario: Scenario, out, *, mesh=None, checkpoint: dict | None = Non
     from gdem_fracture.output.run_folder import claim
 
     out = prepare_output_dir(out)
-    fix = f"results so far are in {out}; continue with gdem run --resume {out}"
     with claim(out, overwrite=overwrite, resume=checkpoint is not None), \
-            InterruptGuard(fix=fix, notify=log or None, raise_at_once=False) as guard:
+            InterruptGuard(fix=resume_fix(out), notify=log or None, raise_at_once=False) as guard:
         # raise_at_once=False: a signal only sets a flag, polled between the phases and output
         # steps, so no library call (gmsh, HDF5, a law) ever sees an exception in its middle
-        return _execute(scenario, out, guard, mesh=mesh, checkpoint=checkpoint, progress=progress, log=log,
-                        stop_after_outputs=stop_after_outputs)
+        return Run(scenario, out, guard, mesh=mesh, checkpoint=checkpoint, progress=progress, log=log,
+                   stop_after_outputs=stop_after_outputs, recorders=recorders, force=force).go()
 
 
-def _execute(scenario: Scenario, out: Path, guard, *, mesh, checkpoint, progress, log, stop_after_outputs) -> dict:
-    t_wall0 = time.perf_counter()
-    log = log or (lambda *a: None)
-    ckpt = checkpoint
-    if ckpt is None:  # what a run interrupted before its first checkpoint restarts from
-        (out / "scenario.json").write_text(json.dumps({"document": scenario.document, "source": str(
-            scenario.source or "")}, default=str) + "\n")
-    try:
-        return _stepped(scenario, out, guard, t_wall0, mesh=mesh, ckpt=ckpt, progress=progress, log=log,
-                        stop_after_outputs=stop_after_outputs)
-    except RunInterrupted as exc:
-        if not (out / "summary.json").exists():
-            # stopped while meshing or choosing the step: nothing to keep but the reason
-            (out / "summary.json").write_text(json.dumps({"scenario": scenario.name, "status": "interrupted",
-                                                          "phase": "setup", "error": exc.one_line()}) + "\n")
-        raise
-
-
-def _stepped(scenario, out, guard, t_wall0, *, mesh, ckpt, progress, log, stop_after_outputs) -> dict:
-    log(f"{scenario.name}: building the mesh and the {scenario.model.kind} system")
-    model = build_model(scenario, mesh)
-    guard.check()
-    system = model.system
-    import numba
-
-    from gdem_fracture.kernels import threads_for
-
-    n_threads = threads_for(system.n_tets)
-    numba.set_num_threads(n_threads)
-    tractions, velocities = resolve_loads(system, scenario.loads)
-    mass_info = None
-    if scenario.time.mass_scaling_dt:
-        mass_info = mass_scaling(system, scenario.time.mass_scaling_dt, scenario.time.safety_factor)
-    gauges = resolve_gauges(system, scenario.output.gauges)
-    if ckpt is None:
-        dt, stable = choose_time_step(scenario, system)
-        stable_info = stable.as_dict()
-    else:
-        dt, stable_info = float(ckpt["dt"]), ckpt["stable"]
-    guard.check()
-    t_setup = time.perf_counter() - t_wall0
-    q = model.quality
-    log(f"{scenario.name}: {system.n_tets} tets, {system.n_bonds} bonds, {system.kind} mode; "
-        f"mesh quality min {q['min']:.3f} (tet {q['worst_tet']}), mean {q['mean']:.3f}")
-    log(f"  {StableStep(**stable_info).describe()}; dt = {dt:.4g} s "
-        f"(safety factor {dt / stable_info['dt_stable']:.3f})")
-
-    spec_out = scenario.output
-    positions = list(spec_out.sections)
-    sampler = section_average_matrix(system.mesh, system.cells, system.n_nodes, spec_out.section_axis, positions) \
-        if positions else None
-    extras = {"reactions": (len(velocities), 3), "gauges": (len(gauges),)}
-    results = ResultsFile(out / "results.h5", scenario, system, positions, spec_out.section_axis,
-                          gdem_fracture.__version__, extras=extras)
-    for name, labels in (("gauges", [g[0] for g in gauges]), ("reactions", [v.name for v in velocities])):
-        if labels:
-            results.f[f"series/{name}"].attrs["names"] = labels
-    integ = ExplicitIntegrator(system, tractions, velocities, dt, damping=scenario.model.damping)
-    snapshots: list[tuple[float, str]] = []
-    k_start, elapsed_before = 0, 0.0
-    if ckpt is not None:
-        restore(integ, ckpt)
-        results.replay(ckpt["buffers"])
-        snapshots = list(ckpt["snapshots"])
-        # the output step the checkpoint stands at, on this run's grid (resume may change the
-        # output interval to one whose grid passes through the checkpoint: resume_policy)
-        k_start = int(round(float(ckpt["time"]) / scenario.time.output_interval))
-        elapsed_before = float(ckpt["elapsed"])
-    n_out = int(round(scenario.time.end / scenario.time.output_interval))
-    field_every = (int(round(spec_out.field_interval / scenario.time.output_interval))
-                   if spec_out.field_interval > 0 else 0)
-    status = "running"
-    error = None
-    t_loop0 = time.perf_counter()
-    last_checkpoint = time.monotonic()
-    show = spec_out.progress if progress is None else progress
-    bar = _progress_bar(integ, scenario.time.end, show)
-    bar.update(integ.state.step)
-
-    def record():
-        led = integ.measure()
-        s = integ.state
-        if sampler is not None:
-            sec_v, sec_u = sampler @ s.v.T, sampler @ s.u.T
-        else:
-            sec_v = sec_u = np.zeros((0, 3))
-        results.append(s.time, led, sec_v, sec_u,
-                       {"reactions": integ.reactions(), "gauges": gauge_values(gauges, s.u)})
-
-    def save_checkpoint(k):
-        results.flush()  # results.h5 holds every record the checkpoint does
-        write_checkpoint(out, scenario=scenario, dt=dt, stable=stable_info, integ=integ, k_out=k,
-                         buffers=results.buffers, snapshots=snapshots,
-                         elapsed=elapsed_before + time.perf_counter() - t_wall0)
-
-    k_done = k_start
-    try:
-        if ckpt is None:
-            with guard.critical():
-                record()
-        for k in range(k_start + 1, n_out + 1):
-            with guard.critical():  # a signal here takes effect once this output step is complete
-                n = integ.advance_to(k * scenario.time.output_interval)
-                record()
-                if field_every and k % field_every == 0:
-                    name = write_field_snapshot(out, len(snapshots), integ.state.time, integ.state.u, integ.state.v)
-                    snapshots.append((integ.state.time, name))
-                    write_xdmf(out / "fields.xdmf", "results.h5", system.n_nodes, system.n_tets, snapshots)
-                    results.flush()
-                k_done = k
-                bar.update(n)
-                if spec_out.checkpoint_interval > 0 and \
-                        time.monotonic() - last_checkpoint >= spec_out.checkpoint_interval:
-                    save_checkpoint(k)
-                    last_checkpoint = time.monotonic()
-            guard.check()
-            if stop_after_outputs is not None and k - k_start >= stop_after_outputs:
-                with guard.critical():
-                    save_checkpoint(k)
-                status = "stopped"
-                break
-        else:
-            status = "finished"
-            if spec_out.checkpoint_interval > 0:
-                # the end state, so that "the last checkpoint" (the fracture report reads the law
-                # state from it) does not depend on how fast the machine ran the steps
-                with guard.critical():
-                    save_checkpoint(n_out)
-    except UnstableRunError as exc:
-        status = "unstable"
-        error = exc
-    except (RunInterrupted, KeyboardInterrupt) as exc:  # KeyboardInterrupt: no guard outside the main thread
-        status = "interrupted"
-        error = exc if isinstance(exc, RunInterrupted) else RunInterrupted(fix=guard_fix(out))
-        with guard.critical():
-            save_checkpoint(k_done)  # --resume continues from the last complete output step
-    finally:
-        bar.close()
-    t_loop = time.perf_counter() - t_loop0
-    with guard.critical():  # the outputs are written whole, whatever signal comes now
-        return _finish(scenario, out, locals())
-
-
-def guard_fix(out) -> str:
+def resume_fix(out) -> str:
     return f"results so far are in {out}; continue with gdem run --resume {out}"
 
 
-def _finish(scenario, out, run) -> dict:
-    """Everything after the loop: deletions, reference comparison, plots, summary.json."""
-    results, integ, system, model = run["results"], run["integ"], run["system"], run["model"]
-    positions, tractions, status, error = run["positions"], run["tractions"], run["status"], run["error"]
-    ckpt, spec_out, dt, stable_info = run["ckpt"], run["spec_out"], run["dt"], run["stable_info"]
-    t_setup, t_loop, t_wall0, elapsed_before = run["t_setup"], run["t_loop"], run["t_wall0"], run["elapsed_before"]
-    n_threads, mass_info, log = run["n_threads"], run["mass_info"], run["log"]
-    series = {name: results.series(name) for name in ("time", "momentum", "impulse") + ENERGY_NAMES}
-    if integ.deletions:
-        results.write_deletions(integ.deletions, DELETION_FIELDS)
-    n_rec = len(series["time"])
-    sec_v_all = results.series("section_velocity").reshape(n_rec, len(positions), 3)
-    sec_u_all = results.series("section_displacement").reshape(n_rec, len(positions), 3)
-    comparison = compare_with_reference(scenario, system, tractions, series["time"], sec_v_all, sec_u_all,
-                                        positions)
-    comparison.errors.update(momentum_errors(tractions, series["momentum"], series["impulse"]))
-    for name, data in comparison.reference_series.items():
-        results.write_reference(name, data)
-    results.close(status)
-    if spec_out.plots and len(series["time"]) > 1:
-        from gdem_fracture.output.report_plots import write_run_plots
+class Run:
+    """One run in folder ``out``, phase by phase (see the module docstring)."""
 
-        write_run_plots(out, series, positions, sec_v_all, sec_u_all, comparison, spec_out.section_axis)
+    def __init__(self, scenario: Scenario, out: Path, guard, *, mesh=None, checkpoint=None, progress=None,
+                 log=print, stop_after_outputs=None, recorders=(), force=False):
+        self.t_wall0 = time.perf_counter()
+        self.force = force
+        self.user_recorders = list(recorders)
+        self.scenario, self.out, self.guard, self.mesh = scenario, Path(out), guard, mesh
+        self.ckpt, self.progress, self.stop_after_outputs = checkpoint, progress, stop_after_outputs
+        self.log = log or (lambda *a: None)
+        self.status, self.error = "running", None
 
-    largest = max(float(np.max(np.abs(series[n]))) for n in ENERGY_NAMES if n != "balance_residual")
-    balance = float(np.max(np.abs(series["balance_residual"])) / largest) if largest > 0 else 0.0
-    summary = {
-        "scenario": scenario.name,
-        "status": status,
-        "gdem_version": gdem_fracture.__version__,
-        "mode": system.kind,
-        "wall_time_s": None,  # set last, so that it covers everything
-        "setup_time_s": t_setup,
-        "loop_time_s": t_loop,
-        "resumed": ckpt is not None,
-        "n_tets": system.n_tets,
-        "n_bonds": system.n_bonds,
-        "n_nodes": system.n_nodes,
-        "n_steps": integ.state.step,
-        "t_end": integ.state.time,
-        "dt": dt,
-        "dt_stable": stable_info["dt_stable"],
-        "safety_factor": dt / stable_info["dt_stable"],
-        "stable_step": stable_info,
-        "threads": n_threads,
-        "tet_steps_per_s": system.n_tets * (integ.state.step - (int(ckpt["step"]) if ckpt else 0)) / t_loop
-        if t_loop > 0 else None,
-        "energy_balance_error": balance,
-        "energy_ledger_J": {n: float(series[n][-1]) for n in ENERGY_NAMES} if n_rec else {},
-        "kinetic_ratio_max": _kinetic_ratio_max(series),
-        "quasi_static_check": _quasi_static_check(series, scenario.model) if scenario.model.quasi_static else None,
-        "mass_scaling": mass_info,
-        "damping_alpha": scenario.model.damping,
-        "n_bonds_deleted": len(integ.deletions),
-        "n_bonds_unbonded": getattr(system, "n_unbonded", 0),
-        "mesh_quality": {k: v for k, v in model.quality.items() if np.isscalar(v)},
-        "loads": [{"name": tr.name, "faces": tr.n_faces, "area_m2": tr.area} for tr in tractions],
-        "momentum_final": series["momentum"][-1].tolist() if len(series["time"]) else None,
-        "impulse_applied": series["impulse"][-1].tolist() if len(series["time"]) else None,
-        "errors": comparison.errors,
-        "reference": comparison.description,
-    }
-    if error is not None:
-        summary["error"] = error.one_line()
-    summary = fracture_summary(out, scenario, summary, model=model, log=log)
-    wall = elapsed_before + time.perf_counter() - t_wall0
-    summary["wall_time_s"] = wall
-    (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-    log(f"  {status}: {integ.state.step} steps in {t_loop:.2f} s loop, {wall:.2f} s wall; "
-        f"energy balance error {balance:.2e}")
-    for key, val in comparison.errors.items():
-        log(f"  {key} = {val:.4g}" if isinstance(val, float) else f"  {key} = {val}")
-    log(f"  results: {out}")
-    qs = summary["quasi_static_check"]
-    if qs and not qs["ok"]:
-        log(f"gdem: warning: {qs['message']}")
-    if error is not None:
-        raise error
-    return summary
+    def go(self) -> dict:
+        if self.ckpt is None:  # what a run interrupted before its first checkpoint restarts from
+            (self.out / "scenario.json").write_text(json.dumps(
+                {"document": self.scenario.document, "source": str(self.scenario.source or "")}, default=str) + "\n")
+        try:
+            self.build()
+            self.guard.check()
+            self.choose_step()
+            self.guard.check()
+            self.open_outputs()
+        except (RunInterrupted, UnstableRunError) as exc:  # e.g. a user law failing at t = 0
+            status = "interrupted" if isinstance(exc, RunInterrupted) else "unstable"
+            if getattr(self, "results", None) is not None:
+                self.results.close(status)
+            if not (self.out / "summary.json").exists():  # nothing to keep but the reason
+                (self.out / "summary.json").write_text(json.dumps(
+                    {"scenario": self.scenario.name, "status": status, "phase": "setup",
+                     "error": exc.one_line()}) + "\n")
+            raise
+        self.step_outputs()
+        with self.guard.critical():  # the outputs are written whole, whatever signal comes now
+            return self.finish()
+
+    # ------------------------------------------------------------------ phases
+    def build(self):
+        """The mesh and the system, its loads, the threads, mass scaling."""
+        import numba
+
+        from gdem_fracture.kernels import threads_for
+
+        sc = self.scenario
+        self.log(f"{sc.name}: building the mesh and the {sc.model.kind} system")
+        check_plausible(sc, force=self.force, warn=None)  # the mesh target, a user dt: before meshing
+        self.model = build_model(sc, self.mesh)
+        system = self.system = self.model.system
+        self.n_threads = threads_for(system.n_tets)
+        numba.set_num_threads(self.n_threads)
+        self.tractions, self.velocities = resolve_loads(system, sc.loads)
+        self.mass_info = None
+        if sc.time.mass_scaling_dt:
+            self.mass_info = mass_scaling(system, sc.time.mass_scaling_dt, sc.time.safety_factor)
+
+    def choose_step(self):
+        if self.ckpt is None:
+            # steps from a cheap bound, memory, the bond stiffness: before the Lanczos estimate
+            check_plausible(self.scenario, self.system, force=self.force, warn=self.log)
+            self.dt, stable = choose_time_step(self.scenario, self.system)
+            self.stable_info = stable.as_dict()
+        else:
+            self.dt, self.stable_info = float(self.ckpt["dt"]), self.ckpt["stable"]
+        # the exact step count (a resume's new end too)
+        check_plausible(self.scenario, self.system, self.dt, force=self.force, warn=None)
+
+    def open_outputs(self):
+        """The recorders, results.h5 and the integrator (restored from the checkpoint if any)."""
+        sc, system, spec = self.scenario, self.system, self.scenario.output
+        self.sections = SectionRecorder(spec.sections, spec.section_axis)
+        self.series_recorders = [ReactionRecorder(self.velocities), GaugeRecorder(spec.gauges),
+                                 *self.user_recorders]
+        taken = [r.name for r in self.series_recorders]
+        for r in self.user_recorders:
+            if not r.name or taken.count(r.name) > 1 or r.name in ("time", "momentum", "impulse") + ENERGY_NAMES:
+                raise InputError(f"recorder {type(r).__name__} has the name {r.name!r}, empty or already taken",
+                                 "give each recorder its own name")
+        self.sections.prepare(system)
+        extras = {r.name: (r.prepare(system), r.units) for r in self.series_recorders}
+        self.t_setup = time.perf_counter() - self.t_wall0
+        q = self.model.quality
+        self.log(f"{sc.name}: {system.n_tets} tets, {system.n_bonds} bonds, {system.kind} mode; "
+                 f"mesh quality min {q['min']:.3f} (tet {q['worst_tet']}), mean {q['mean']:.3f}")
+        self.log(f"  {StableStep(**self.stable_info).describe()}; dt = {self.dt:.4g} s "
+                 f"(safety factor {self.dt / self.stable_info['dt_stable']:.3f})")
+        self.results = ResultsFile(self.out / "results.h5", sc, system, self.sections.positions, spec.section_axis,
+                                   gdem_fracture.__version__, extras=extras)
+        for r in self.series_recorders:
+            if r.labels():
+                self.results.f[f"series/{r.name}"].attrs["names"] = r.labels()
+        self.integ = ExplicitIntegrator(system, self.tractions, self.velocities, self.dt, damping=sc.model.damping)
+        self.k_start, self.elapsed_before = 0, 0.0
+        snapshots = ()
+        if self.ckpt is not None:
+            restore(self.integ, self.ckpt)
+            self.results.replay(self.ckpt["buffers"])
+            snapshots = self.ckpt["snapshots"]
+            # the output step the checkpoint stands at, on this run's grid (resume may change the
+            # output interval to one whose grid passes through the checkpoint: resume_policy)
+            self.k_start = int(round(float(self.ckpt["time"]) / sc.time.output_interval))
+            self.elapsed_before = float(self.ckpt["elapsed"])
+        every = int(round(spec.field_interval / sc.time.output_interval)) if spec.field_interval > 0 else 0
+        self.fields = FieldRecorder(self.out, every, snapshots)
+
+    def record(self):
+        """The record stage: the ledger, the sections and every series recorder, one row."""
+        led = self.integ.measure()
+        sec_v, sec_u = self.sections.sample(self.integ)
+        self.results.append(self.integ.state.time, led, sec_v, sec_u,
+                            {r.name: r.sample(self.integ) for r in self.series_recorders})
+
+    def save_checkpoint(self, k: int):
+        self.results.flush()  # results.h5 holds every record the checkpoint does
+        write_checkpoint(self.out, scenario=self.scenario, dt=self.dt, stable=self.stable_info, integ=self.integ,
+                         k_out=k, buffers=self.results.buffers, snapshots=self.fields.snapshots,
+                         elapsed=self.elapsed_before + time.perf_counter() - self.t_wall0)
+
+    def step_outputs(self):
+        """From output step to output step until the end (or a stop, an instability, a signal)."""
+        sc, spec, guard, integ = self.scenario, self.scenario.output, self.guard, self.integ
+        n_out = int(round(sc.time.end / sc.time.output_interval))
+        show = spec.progress if self.progress is None else self.progress
+        bar = _progress_bar(integ, sc.time.end, show)
+        bar.update(integ.state.step)
+        self.t_loop0 = time.perf_counter()
+        last_checkpoint = time.monotonic()
+        k_done = self.k_start
+        try:
+            if self.ckpt is None:
+                with guard.critical():
+                    self.record()
+            for k in range(self.k_start + 1, n_out + 1):
+                with guard.critical():  # a signal here takes effect once this output step is complete
+                    n = integ.advance_to(k * sc.time.output_interval)
+                    self.record()
+                    if self.fields.due(k):
+                        self.fields.write(integ)
+                        self.results.flush()
+                    k_done = k
+                    bar.update(n)
+                    if spec.checkpoint_interval > 0 and time.monotonic() - last_checkpoint >= spec.checkpoint_interval:
+                        self.save_checkpoint(k)
+                        last_checkpoint = time.monotonic()
+                guard.check()
+                if self.stop_after_outputs is not None and k - self.k_start >= self.stop_after_outputs:
+                    with guard.critical():
+                        self.save_checkpoint(k)
+                    self.status = "stopped"
+                    break
+            else:
+                self.status = "finished"
+                if spec.checkpoint_interval > 0:
+                    # the end state, so that "the last checkpoint" (the fracture report reads the law
+                    # state from it) does not depend on how fast the machine ran the steps
+                    with guard.critical():
+                        self.save_checkpoint(n_out)
+        except UnstableRunError as exc:
+            self.status, self.error = "unstable", exc
+        except (RunInterrupted, KeyboardInterrupt) as exc:  # KeyboardInterrupt: no guard outside the main thread
+            self.status = "interrupted"
+            self.error = exc if isinstance(exc, RunInterrupted) else RunInterrupted(fix=resume_fix(self.out))
+            with guard.critical():
+                self.save_checkpoint(k_done)  # --resume continues from the last complete output step
+        finally:
+            bar.close()
+        self.t_loop = time.perf_counter() - self.t_loop0
+
+    def finish(self) -> dict:
+        """Deletion log, reference comparison, plots, fracture report, summary.json; raises the
+        run's error (unstable, interrupted) once everything is written."""
+        sc, out, results, integ, system = self.scenario, self.out, self.results, self.integ, self.system
+        positions, spec = self.sections.positions, sc.output
+        series = {name: results.series(name) for name in ("time", "momentum", "impulse") + ENERGY_NAMES}
+        if integ.deletions:
+            results.write_deletions(integ.deletions, DELETION_FIELDS)
+        n_rec = len(series["time"])
+        sec_v_all = results.series("section_velocity").reshape(n_rec, len(positions), 3)
+        sec_u_all = results.series("section_displacement").reshape(n_rec, len(positions), 3)
+        comparison = compare_with_reference(sc, system, self.tractions, series["time"], sec_v_all, sec_u_all,
+                                            positions)
+        comparison.errors.update(momentum_errors(self.tractions, series["momentum"], series["impulse"]))
+        for name, data in comparison.reference_series.items():
+            results.write_reference(name, data)
+        results.close(self.status)
+        if spec.plots and n_rec > 1:
+            from gdem_fracture.output.report_plots import write_run_plots
+
+            write_run_plots(out, series, positions, sec_v_all, sec_u_all, comparison, spec.section_axis)
+        summary = self.summary(series, comparison)
+        from gdem_fracture.report.fracture import fracture_summary
+
+        summary = fracture_summary(out, sc, summary, model=self.model, log=self.log)
+        wall = self.elapsed_before + time.perf_counter() - self.t_wall0
+        summary["wall_time_s"] = wall
+        (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        self.log(f"  {self.status}: {integ.state.step} steps in {self.t_loop:.2f} s loop, {wall:.2f} s wall; "
+                 f"energy balance error {summary['energy_balance_error']:.2e}")
+        for key, val in comparison.errors.items():
+            self.log(f"  {key} = {val:.4g}" if isinstance(val, float) else f"  {key} = {val}")
+        self.log(f"  results: {out}")
+        qs = summary["quasi_static_check"]
+        if qs and not qs["ok"]:
+            self.log(f"gdem: warning: {qs['message']}")
+        if self.error is not None:
+            raise self.error
+        return summary
+
+    def summary(self, series: dict, comparison) -> dict:
+        sc, integ, system, ckpt = self.scenario, self.integ, self.system, self.ckpt
+        n_rec = len(series["time"])
+        largest = max(float(np.max(np.abs(series[n]))) for n in ENERGY_NAMES if n != "balance_residual")
+        balance = float(np.max(np.abs(series["balance_residual"])) / largest) if largest > 0 else 0.0
+        steps_here = integ.state.step - (int(ckpt["step"]) if ckpt else 0)
+        summary = {
+            "scenario": sc.name,
+            "status": self.status,
+            "gdem_version": gdem_fracture.__version__,
+            "mode": system.kind,
+            "wall_time_s": None,  # set last, so that it covers everything
+            "setup_time_s": self.t_setup,
+            "loop_time_s": self.t_loop,
+            "resumed": ckpt is not None,
+            "n_tets": system.n_tets,
+            "n_bonds": system.n_bonds,
+            "n_nodes": system.n_nodes,
+            "n_steps": integ.state.step,
+            "t_end": integ.state.time,
+            "dt": self.dt,
+            "dt_stable": self.stable_info["dt_stable"],
+            "safety_factor": self.dt / self.stable_info["dt_stable"],
+            "stable_step": self.stable_info,
+            "threads": self.n_threads,
+            "fused_step": integ._fused is not None,
+            "stages": stages_described(integ.stages),
+            "tet_steps_per_s": system.n_tets * steps_here / self.t_loop if self.t_loop > 0 else None,
+            "energy_balance_error": balance,
+            "energy_ledger_J": {n: float(series[n][-1]) for n in ENERGY_NAMES} if n_rec else {},
+            "kinetic_ratio_max": kinetic_ratio_max(series),
+            "quasi_static_check": quasi_static_check(series, sc.model) if sc.model.quasi_static else None,
+            "mass_scaling": self.mass_info,
+            "damping_alpha": sc.model.damping,
+            "n_bonds_deleted": len(integ.deletions),
+            "n_bonds_unbonded": getattr(system, "n_unbonded", 0),
+            "mesh_quality": {k: v for k, v in self.model.quality.items() if np.isscalar(v)},
+            "loads": [{"name": tr.name, "faces": tr.n_faces, "area_m2": tr.area} for tr in self.tractions],
+            "momentum_final": series["momentum"][-1].tolist() if n_rec else None,
+            "impulse_applied": series["impulse"][-1].tolist() if n_rec else None,
+            "errors": comparison.errors,
+            "reference": comparison.description,
+        }
+        if self.error is not None:
+            summary["error"] = self.error.one_line()
+        return summary
 
 
-def resolve_gauges(system, specs) -> list[tuple]:
-    """[(name, nodes, minus_nodes or None, unit direction)] on the system's nodes: the nodes a
-    gauge's selector picks plus those at its points (the mesh node nearest to each point, within
-    the gauge's tolerance; every particle copy of that mesh node)."""
-    from gdem_fracture.selectors import describe, point_mask
-
-    pts = system.mesh.points
-    diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
-    in_body = np.unique(system.mesh_node)
-
-    def at_points(g, points, key):
-        tol = g.tolerance if g.tolerance is not None else 1e-6 * diag
-        picked = []
-        for p in points:
-            dist = np.linalg.norm(pts[in_body] - np.asarray(p, float), axis=1)
-            k = int(np.argmin(dist))
-            if dist[k] > tol:
-                raise InputError(f"[output] gauge '{g.name}' {key} {list(p)}: the nearest node is at "
-                                 f"{[float(f'{c:.6g}') for c in pts[in_body[k]]]}, {dist[k]:.3g} m away "
-                                 f"(tolerance {tol:.3g} m)",
-                                 "give the coordinates of a mesh node, or set the gauge's tolerance = <m> "
-                                 "to take the nearest node within it")
-            picked.append(in_body[dist <= dist[k] + 1e-9 * diag])
-        return np.isin(system.mesh_node, np.concatenate(picked))
-
-    out = []
-    for g in specs:
-        sets = []
-        for sel, points, key in ((g.nodes, getattr(g, "points", ()), "point"),
-                                 (g.minus, getattr(g, "minus_points", ()), "minus_point")):
-            if sel is None and not points:
-                sets.append(None)
-                continue
-            mask = np.zeros(len(system.mesh_node), bool)
-            if sel is not None:
-                mask = point_mask(system.mesh, sel)[system.mesh_node]
-                if not mask.any():
-                    raise InputError(f"[output] gauge '{g.name}' ({describe(sel)}) selects no node",
-                                     "widen the gauge's node selection")
-            if points:
-                mask = mask | at_points(g, points, key)
-            sets.append(np.nonzero(mask)[0])
-        d = np.asarray(g.direction, float)
-        out.append((g.name, sets[0], sets[1], d / np.linalg.norm(d)))
-    return out
-
-
-def gauge_values(gauges, u) -> np.ndarray:
-    vals = np.zeros(len(gauges))
-    for i, (_, a, b, d) in enumerate(gauges):
-        vals[i] = float(d @ u[:, a].mean(axis=1)) - (float(d @ u[:, b].mean(axis=1)) if b is not None else 0.0)
-    return vals
-
-
-def _internal_energy(series) -> np.ndarray:
-    """Stored (recoverable) energy per record: tet strain + bond + contact."""
-    return series["tet_strain"] + series["bond"] + series["contact"]
-
-
-def _kinetic_ratio_max(series) -> float | None:
-    """Largest kinetic / internal energy once the internal energy is established (> 1 % of its max)."""
-    internal = _internal_energy(series)
-    if len(internal) == 0 or internal.max() <= 0:
-        return None
-    on = internal > 0.01 * internal.max()
-    return float(np.max(series["kinetic"][on] / internal[on]))
-
-
-def _quasi_static_check(series, model) -> dict:
-    """Is a run meant to be quasi-static ([model] quasi_static = true) slow enough? The largest
-    kinetic / internal energy over the records from the internal energy's first reaching 1 % of
-    its maximum up to that maximum (the pre-peak branch of a softening test), against
-    [model] kinetic_ratio_limit."""
-    internal = _internal_energy(series)
-    limit = float(model.kinetic_ratio_limit)
-    if len(internal) == 0 or internal.max() <= 0:
-        return {"kinetic_ratio_prepeak": None, "limit": limit, "ok": True, "message": "no internal energy recorded"}
-    peak = int(np.argmax(internal))
-    on = np.flatnonzero(internal[: peak + 1] > 0.01 * internal.max())
-    ratio = series["kinetic"][on] / internal[on]
-    k = int(np.argmax(ratio))
-    worst, t_worst = float(ratio[k]), float(series["time"][on[k]])
-    ok = worst <= limit
-    msg = (f"kinetic energy reached {worst:.1%} of the internal energy at t = {t_worst:.4g} s, before the internal "
-           f"energy peaks (limit {limit:.0%}): the loading is too fast to be quasi-static. Fix: lengthen the loading "
-           "(the ramp's duration, a lower velocity), or add mass-proportional damping ([model] damping)")
-    return {"kinetic_ratio_prepeak": worst, "at_time_s": t_worst, "limit": limit, "ok": ok,
-            "message": "kinetic ratio within the limit" if ok else msg}
+__all__ = ["Run", "execute", "run_scenario", "choose_time_step", "resolve_gauges", "gauge_values"]
 
 
 def _jsonable(obj):

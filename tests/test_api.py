@@ -131,3 +131,43 @@ def test_import_gdem_fracture_is_cheap_and_lists_the_api():
     code = ("import sys, gdem_fracture as gf; assert 'numba' not in sys.modules and 'h5py' not in sys.modules; "
             "assert 'Simulation' in dir(gf); gf.Simulation; assert 'matplotlib' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+class KineticFromVelocities(gf.SeriesRecorder):
+    """A recorder written as a user would: the kinetic energy from the nodal velocities and masses."""
+
+    name, units = "kinetic_check", "J"
+
+    def prepare(self, system):
+        self.mass = system.mass
+        return ()
+
+    def sample(self, integ):
+        v = integ.state.v
+        return np.array(0.5 * float(np.sum(self.mass * np.sum(v * v, axis=0))))
+
+
+def test_a_new_recorder_is_one_class_and_its_series_lands_in_the_results(examples, tmp_path):
+    sim = examples["thesis_rod"].scene(t_end=3e-5)
+    sim.recorders = [KineticFromVelocities()]
+    res = sim.run(out=tmp_path, progress=False)
+    np.testing.assert_allclose(res.series["kinetic_check"], res.series["kinetic"], rtol=1e-12, atol=1e-300)
+    with h5py.File(tmp_path / "results.h5", "r") as f:
+        assert f["series/kinetic_check"].attrs["units"] == "J"
+    sim.recorders = [KineticFromVelocities(), KineticFromVelocities()]
+    with pytest.raises(InputError, match="already taken"):
+        sim.run(out=tmp_path / "again", progress=False)
+
+
+def test_bond_regions_from_python_change_where_bonds_break(examples, tmp_path):
+    base = examples["notched_bar"].scene()
+    law = dict(stiffness=100 * 72.8e9 / 0.005, strength_normal=20e6, strength_shear=20e6, G_Ic=50.0, G_IIc=50.0,
+               bk_eta=2.0)
+    everywhere = gf.Box((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
+    tough = base.replace(bond=gf.Bond("bilinear", law, regions=(gf.BondRegion(everywhere, {
+        "G_Ic": 1e5, "G_IIc": 1e5}),)))  # 2000 x tougher: the bonds soften but none separates
+    assert base.run(out=tmp_path / "a", progress=False).summary["n_bonds_deleted"] == 4
+    assert tough.run(out=tmp_path / "b", progress=False).summary["n_bonds_deleted"] == 0
+    with pytest.raises(InputError, match="regions.0"):
+        gf.Bond("bilinear", law, regions=(gf.BondRegion(everywhere, {"strength_normal": -1.0}),)).specs(
+            base.scene.material)

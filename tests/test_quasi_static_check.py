@@ -4,7 +4,8 @@ import json
 
 import numpy as np
 
-from gdem_fracture.run import _quasi_static_check, run_scenario
+from gdem_fracture.quasi_static import quasi_static_check as _quasi_static_check
+from gdem_fracture.run import run_scenario
 from gdem_fracture.scene import ModelSpec
 from pathlib import Path
 

@@ -646,5 +646,83 @@ def bond_kernel_module(spec: KernelSpec | TractionSeparationLaw):
         tmp.write_text(source)
         os.replace(tmp, path)  # atomic: concurrent processes never see half a file
     module = import_module_from_file(path, f"gdem_fracture._generated.{key}")
+    check_law_compiles(module, spec.law)
     _loaded[key] = module
     return module
+
+
+def _law_where(law) -> str:
+    """' (file <path>)' for a law defined outside the laws package (a user's law file), else ''."""
+    module, file, _ = _fn_ref(law.traction)
+    return "" if module.startswith("constitutive.") or not file else f" (file {file})"
+
+
+def numba_error_summary(exc: BaseException) -> str:
+    """numba's (many-line) compile error in one short line: what failed, and where in the law."""
+    import re
+
+    lines = [ln.strip() for ln in str(exc).splitlines()]
+    what = []
+    for ln in lines:
+        if not ln or ln.startswith(("Failed in ", "During:", "File ", "^", "<source elided>", ">>>")):
+            if what and not ln:
+                break
+            continue
+        what.append(ln)
+        if len(what) == 2:
+            break
+    sig = next((ln[3:].strip() for ln in lines if ln.startswith(">>>")), "")
+    text = " ".join(what) + (f" {sig}" if sig and sig not in " ".join(what) else "")
+    where = re.findall(r'File "([^"]+)", line (\d+)', str(exc))
+    code = ""
+    for i, ln in enumerate(lines):
+        if ln == "^" and i > 0:
+            code = lines[i - 1]
+    if where:
+        text += f" (at {Path(where[-1][0]).name} line {where[-1][1]}" + (f": {code}" if code else "") + ")"
+    return text[:400]
+
+
+#: what a law must keep to (docs/howto-user-law.md), for the fix of a law numba cannot compile
+LAW_RULES = ("keep traction() (and energy()) to plain float arithmetic, if/else, loops, math functions and module "
+             "constants, returning the same number of floats on every path (see docs/howto-user-law.md)")
+
+
+def check_law_compiles(module, law: TractionSeparationLaw) -> None:
+    """Compile the law's traction (and energy) alone for float64 arguments, as the generated
+    kernels call them: a law numba cannot compile, or one that returns the wrong number of
+    values, is an InputError naming the law -- when the system is built (``gdem check``), not in
+    the middle of the first step's kernel compilation. Cached by numba like the kernels."""
+    import numba as nb
+    from numba.core import errors, types
+
+    from gdem_fracture.errors import InputError
+
+    if any(ins.opname == "RAISE_VARARGS" for fn in (law.traction, law.energy) if fn is not None
+           for ins in dis.get_instructions(fn)):
+        # a law that raises keeps numba from running the kernel's bond loop in parallel, and numba says so
+        # in a many-line warning at each compilation; the engine reports the law's exception itself
+        # (integrator.law_fault_from_exception), so that warning is not shown
+        import warnings
+
+        warnings.filterwarnings("ignore", message=r"(?s).*prange or pndindex loop will not be executed in parallel",
+                                category=errors.NumbaPerformanceWarning)
+    sig = (nb.float64,) * (3 + len(law.parameters) + len(law.state))
+    wanted = [("law", "traction", 3 + len(law.state), "tn, ts1, ts2" + "".join(f", {s.name}" for s in law.state))]
+    if law.energy is not None:
+        wanted.append(("law_energy", "energy", 2, "recoverable, dissipated"))
+    for attr, what, n_out, names in wanted:
+        dispatcher = getattr(module, attr, None)
+        if dispatcher is None:
+            continue
+        try:
+            dispatcher.compile(sig)
+        except errors.NumbaError as exc:
+            raise InputError(f"bond law '{law.name}'{_law_where(law)}: numba cannot compile its {what}(): "
+                             f"{numba_error_summary(exc)}", LAW_RULES) from None
+        cres = dispatcher.overloads.get(sig)
+        ret = cres.signature.return_type if cres is not None else None
+        if ret is not None and not (isinstance(ret, types.BaseTuple) and len(ret) == n_out and all(
+                isinstance(x, (types.Float, types.Integer, types.Boolean)) for x in ret)):
+            raise InputError(f"bond law '{law.name}'{_law_where(law)}: its {what}() returns {ret}, not {n_out} "
+                             f"numbers ({names})", f"return exactly {n_out} floats on every path; " + LAW_RULES)

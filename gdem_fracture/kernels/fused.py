@@ -755,18 +755,13 @@ def linear_isotropic_stiffness(law, params: dict) -> float | None:
 
 
 def qualifies(system, velocities, damping: float) -> bool:
-    """Whether the fused step applies: no prescribed velocities, no damping, and either particles
+    """Whether the fused step applies: every stage of the scene's step (``gdem_fracture.stages``)
+    is one the sweep implements -- no prescribed velocities, no damping, and either particles
     with linear isotropic bonds (a law declared linear with k_n = k_t, see
     ``linear_isotropic_stiffness``; scalar parameters, no failure / contact / history) or the
     small-strain continuum (assembled stiffness)."""
-    if velocities or damping:
+    from gdem_fracture.stages import fusable, step_stages
+
+    if getattr(system, "kind", None) not in ("continuum", "particles"):
         return False
-    kind = getattr(system, "kind", None)
-    if kind == "continuum":
-        return getattr(system, "_bsr", None) is not None and not system.corotational
-    if kind != "particles":
-        return False
-    if system.failure is not None or getattr(system, "_fast", None) is None or system.state_old.shape[0] \
-            or system._pfield.shape[0] != 0 or system.contact.shape[1] != 0:
-        return False
-    return linear_isotropic_stiffness(system.law, system._scalar_parameters()) is not None
+    return fusable(step_stages(system, (), velocities, damping))

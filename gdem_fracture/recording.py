@@ -1,0 +1,179 @@
+"""What a run records at each output step: one class per recorded quantity.
+
+The record stage of a run asks each recorder for its row at every output step; the energy
+ledger, momentum and impulse are always recorded (``ResultsFile.append``). A recorder is one
+class with three methods::
+
+    class MyRecorder(SeriesRecorder):
+        name, units = "tip_speed", "m/s"
+        def prepare(self, system) -> tuple:      # the shape of one row (after the run is built)
+            ...
+        def sample(self, integ) -> np.ndarray:   # the row now (integ.state.u, .v, .time, ...)
+            ...
+
+and its series lands in results.h5 as ``/series/<name>`` (attr ``names`` from ``labels``).
+Built in: :class:`SectionRecorder` (section-averaged velocity and displacement, written as
+``/sections``), :class:`ReactionRecorder` (the force of each prescribed-velocity load) and
+:class:`GaugeRecorder` (displacement differences such as a CMOD). Field snapshots
+(``fields/NNNNN.h5`` + ``fields.xdmf``) are written by :class:`FieldRecorder`.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from gdem_fracture.errors import InputError
+
+
+class SeriesRecorder:
+    """One series of the results file, a row per output step."""
+
+    name = ""
+    units = ""
+
+    def prepare(self, system) -> tuple:
+        """The shape of one row; called once the system is built."""
+        raise NotImplementedError
+
+    def labels(self) -> list[str] | None:
+        """Names of the row's entries (stored as the series' ``names`` attr), or None."""
+        return None
+
+    def sample(self, integ) -> np.ndarray:
+        raise NotImplementedError
+
+
+class ReactionRecorder(SeriesRecorder):
+    """(n_velocity_loads, 3) N: the force each prescribed-velocity load exerts on the body."""
+
+    name, units = "reactions", "N"
+
+    def __init__(self, velocities):
+        self.velocities = velocities
+
+    def prepare(self, system) -> tuple:
+        return (len(self.velocities), 3)
+
+    def labels(self):
+        return [v.name for v in self.velocities]
+
+    def sample(self, integ) -> np.ndarray:
+        return integ.reactions()
+
+
+class GaugeRecorder(SeriesRecorder):
+    """(n_gauges,) m: mean displacement of a node set (minus another's) along a direction."""
+
+    name, units = "gauges", "m"
+
+    def __init__(self, specs):
+        self.specs = tuple(specs)
+        self.gauges: list[tuple] = []
+
+    def prepare(self, system) -> tuple:
+        self.gauges = resolve_gauges(system, self.specs)
+        return (len(self.gauges),)
+
+    def labels(self):
+        return [g[0] for g in self.gauges]
+
+    def sample(self, integ) -> np.ndarray:
+        return gauge_values(self.gauges, integ.state.u)
+
+
+class SectionRecorder:
+    """Section-averaged velocity and displacement (n_sec, 3) at the given positions along an axis."""
+
+    def __init__(self, positions, axis: int):
+        self.positions = list(positions)
+        self.axis = axis
+        self.sampler = None
+
+    def prepare(self, system) -> None:
+        if self.positions:
+            from gdem_fracture.sampling import section_average_matrix
+
+            self.sampler = section_average_matrix(system.mesh, system.cells, system.n_nodes, self.axis,
+                                                  self.positions)
+
+    def sample(self, integ) -> tuple[np.ndarray, np.ndarray]:
+        s = integ.state
+        if self.sampler is None:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        return self.sampler @ s.v.T, self.sampler @ s.u.T
+
+
+class FieldRecorder:
+    """ParaView snapshots of u and v every ``every``-th output step (0: none), indexed by fields.xdmf."""
+
+    def __init__(self, out: Path, every: int, snapshots=()):
+        self.out = Path(out)
+        self.every = int(every)
+        self.snapshots: list[tuple[float, str]] = list(snapshots)
+
+    def due(self, k: int) -> bool:
+        return bool(self.every) and k % self.every == 0
+
+    def write(self, integ) -> None:
+        from gdem_fracture.output.results_file import write_field_snapshot
+        from gdem_fracture.output.xdmf import write_xdmf
+
+        s, sy = integ.state, integ.system
+        name = write_field_snapshot(self.out, len(self.snapshots), s.time, s.u, s.v)
+        self.snapshots.append((s.time, name))
+        write_xdmf(self.out / "fields.xdmf", "results.h5", sy.n_nodes, sy.n_tets, self.snapshots)
+
+
+def resolve_gauges(system, specs) -> list[tuple]:
+    """[(name, nodes, minus_nodes or None, unit direction)] on the system's nodes: the nodes a
+    gauge's selector picks plus those at its points (the mesh node nearest to each point, within
+    the gauge's tolerance; every particle copy of that mesh node)."""
+    from gdem_fracture.selectors import describe, point_mask
+
+    pts = system.mesh.points
+    diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    in_body = np.unique(system.mesh_node)
+
+    def at_points(g, points, key):
+        tol = g.tolerance if g.tolerance is not None else 1e-6 * diag
+        picked = []
+        for p in points:
+            dist = np.linalg.norm(pts[in_body] - np.asarray(p, float), axis=1)
+            k = int(np.argmin(dist))
+            if dist[k] > tol:
+                raise InputError(f"[output] gauge '{g.name}' {key} {list(p)}: the nearest node is at "
+                                 f"{[float(f'{c:.6g}') for c in pts[in_body[k]]]}, {dist[k]:.3g} m away "
+                                 f"(tolerance {tol:.3g} m)",
+                                 "give the coordinates of a mesh node, or set the gauge's tolerance = <m> "
+                                 "to take the nearest node within it")
+            picked.append(in_body[dist <= dist[k] + 1e-9 * diag])
+        return np.isin(system.mesh_node, np.concatenate(picked))
+
+    out = []
+    for g in specs:
+        sets = []
+        for sel, points, key in ((g.nodes, getattr(g, "points", ()), "point"),
+                                 (g.minus, getattr(g, "minus_points", ()), "minus_point")):
+            if sel is None and not points:
+                sets.append(None)
+                continue
+            mask = np.zeros(len(system.mesh_node), bool)
+            if sel is not None:
+                mask = point_mask(system.mesh, sel)[system.mesh_node]
+                if not mask.any():
+                    raise InputError(f"[output] gauge '{g.name}' ({describe(sel)}) selects no node",
+                                     "widen the gauge's node selection")
+            if points:
+                mask = mask | at_points(g, points, key)
+            sets.append(np.nonzero(mask)[0])
+        d = np.asarray(g.direction, float)
+        out.append((g.name, sets[0], sets[1], d / np.linalg.norm(d)))
+    return out
+
+
+def gauge_values(gauges, u) -> np.ndarray:
+    vals = np.zeros(len(gauges))
+    for i, (_, a, b, d) in enumerate(gauges):
+        vals[i] = float(d @ u[:, a].mean(axis=1)) - (float(d @ u[:, b].mean(axis=1)) if b is not None else 0.0)
+    return vals
