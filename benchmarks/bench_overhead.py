@@ -135,6 +135,22 @@ def main(argv=None):
               f"{s['setup_time_s']:5.2f} s, loop {s['loop_time_s']:6.2f} s: wall / loop = "
               f"{s['wall_time_s'] / s['loop_time_s']:.2f}{'  (cold caches)' if i == 0 else ''}")
 
+    import subprocess
+    import sys
+
+    for i in range(args.repeat):
+        folder = work / f"cli{i}"
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "gdem_fracture.cli", "run", str(ROD), "--out", str(folder),
+                        "--no-progress"], check=True, capture_output=True)
+        process = time.perf_counter() - t0
+        import json
+
+        s = json.loads((folder / "summary.json").read_text())
+        print(f"   `gdem run` process {i + 1}: {process:6.2f} s (interpreter, imports, run), wall_time_s "
+              f"{s['wall_time_s']:6.2f} s, loop {s['loop_time_s']:6.2f} s: process / loop = "
+              f"{process / s['loop_time_s']:.2f}")
+
     print(f"\n2. continuum rod, {args.n_tets} target tets, to t = {args.end:g} s, small strain")
     overrides = [f"mesh.n_tets={args.n_tets}", "model.kind=\"continuum\"", "model.kinematics=\"small_strain\"",
                  f"time.end={args.end}", "output.field_interval=0.0", "output.plots=false"]

@@ -24,7 +24,7 @@ LEDGER_SCALARS = ("kinetic", "tet_strain", "bond", "bond_dissipated", "deleted_d
 
 
 def write_checkpoint(out: Path, *, scenario, dt: float, stable: dict, integ, k_out: int, buffers: dict,
-                     snapshots: list, elapsed: float) -> Path:
+                     snapshots: list, elapsed: float, mesh_fingerprint: str = "") -> Path:
     path = Path(out) / NAME
     tmp = path.with_name(NAME + ".tmp")
     s, led = integ.state, integ.ledger
@@ -38,6 +38,7 @@ def write_checkpoint(out: Path, *, scenario, dt: float, stable: dict, integ, k_o
         f.attrs["step"] = s.step
         f.attrs["elapsed"] = elapsed
         f.attrs["snapshots"] = json.dumps(snapshots)
+        f.attrs["mesh_fingerprint"] = mesh_fingerprint  # sha256 of the built mesh: resume refuses another mesh
         f["state/u"] = s.u
         f["state/v"] = s.v
         f["state/f"] = s.f

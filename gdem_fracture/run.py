@@ -169,6 +169,14 @@ class Run:
         system = self.system = self.model.system
         self.n_threads = threads_for(system.n_tets)
         numba.set_num_threads(self.n_threads)
+        from gdem_fracture.resume_policy import array_fingerprint
+
+        self.mesh_fingerprint = array_fingerprint(system.mesh.points, system.mesh.tets)
+        saved = str(self.ckpt.get("mesh_fingerprint", "")) if self.ckpt is not None else ""
+        if saved and saved != self.mesh_fingerprint:
+            raise InputError(f"resume would run on another mesh than the checkpoint's ({system.mesh.source}: "
+                             f"{system.mesh.n_tets} tets, points or tets changed since the run started)",
+                             "restore the mesh file the run started from, or start the run again with --overwrite")
         self.tractions, self.velocities = resolve_loads(system, sc.loads)
         self.mass_info = None
         if sc.time.mass_scaling_dt:
@@ -234,7 +242,8 @@ class Run:
         self.results.flush()  # results.h5 holds every record the checkpoint does
         write_checkpoint(self.out, scenario=self.scenario, dt=self.dt, stable=self.stable_info, integ=self.integ,
                          k_out=k, buffers=self.results.buffers, snapshots=self.fields.snapshots,
-                         elapsed=self.elapsed_before + time.perf_counter() - self.t_wall0)
+                         elapsed=self.elapsed_before + time.perf_counter() - self.t_wall0,
+                         mesh_fingerprint=self.mesh_fingerprint)
 
     def step_outputs(self):
         """From output step to output step until the end (or a stop, an instability, a signal)."""

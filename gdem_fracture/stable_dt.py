@@ -9,9 +9,14 @@ Two estimates, both from the tets *and* the bonds:
 
 The step used is ``safety_factor * 2 / omega_max``; the report names the tet (and
 whether its bonds or its interior dominate) where the highest mode lives.
+
+:func:`mass_scaling` adds nodal mass where a node would hold the step below a target; nodes on
+faces in compression-only contact from the start (an unbonded pre-crack) get the extra margin
+that a switching stiffness needs near the stability limit (see its docstring).
 """
 from __future__ import annotations
 
+import hashlib
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -115,8 +120,31 @@ def _stiffness_product(system):
     return apply
 
 
+def _memo_key(system, tol, use_lanczos):
+    """What the estimate depends on beyond the (fixed) mesh: the masses, the moduli, the bond stiffness."""
+    kb = system.elastic_bond_stiffness() if system.kind == "particles" else 0.0
+    digest = hashlib.blake2b(np.ascontiguousarray(system.mass).view(np.uint8), digest_size=16).hexdigest()
+    return (float(tol), bool(use_lanczos), system.n_nodes, float(system.lam), float(system.mu), float(kb), digest)
+
+
 def stable_time_step(system, tol: float = 1e-5, use_lanczos: bool = True) -> StableStep:
-    """Estimate the central-difference stability limit of ``system``."""
+    """Estimate the central-difference stability limit of ``system``.
+
+    The last estimate is kept on the system and returned again while the masses and stiffnesses
+    are unchanged (mass scaling checks the step it leads to; the run then asks for the same one)."""
+    key = _memo_key(system, tol, use_lanczos)
+    memo = getattr(system, "_stable_step_memo", None)
+    if memo is not None and memo[0] == key:
+        return StableStep(**memo[1].as_dict())
+    result = _stable_time_step(system, tol, use_lanczos)
+    try:
+        system._stable_step_memo = (key, result)
+    except AttributeError:  # a system type that takes no new attributes: no memo
+        pass
+    return StableStep(**result.as_dict())
+
+
+def _stable_time_step(system, tol: float, use_lanczos: bool) -> StableStep:
     m = system.mass
     tet_rows = _shared_row_sums(system, _tet_row_sums(system.geometry, system.lam, system.mu))
     bond_rows = _bond_row_sums(system)
@@ -169,18 +197,77 @@ def stable_time_step(system, tol: float = 1e-5, use_lanczos: bool = True) -> Sta
     )
 
 
+# largest relative jump of the step's conserved energy that a contact switching on or off may
+# cause on a node (see mass_scaling); the DCB of issue 17 grew at 0.65 and was stable at 0.40
+CONTACT_KICK_MAX = 0.25
+
+
+def _contact_rows(system) -> np.ndarray:
+    """(N,) Gershgorin row sums of the contacts acting from the start (unbonded faces with contact
+    on): 2 k_c A / 3 per such face of a node, as ``_bond_row_sums`` counts a bond; 0 elsewhere."""
+    rows = np.zeros(system.n_nodes)
+    contact = getattr(system, "contact", None)
+    if system.kind != "particles" or contact is None or contact.shape[1] == 0 or not np.any(contact):
+        return rows
+    own = system.assembly.face_table.own
+    T = system.n_tets
+    fa, t = np.nonzero(contact)
+    w = 2.0 * system.contact_stiffness * 4.0 * np.abs(contact[fa, t])  # 4 |coef| = A / 3
+    for i in range(3):
+        np.add.at(rows, own[3 * fa + i, t].astype(np.int64) * T + t, w)
+    return rows
+
+
 def mass_scaling(system, dt_target: float, safety_factor: float) -> dict:
     """Add nodal mass (in place) where needed so that safety_factor x dt_stable >= dt_target.
 
-    Uses the per-node Gershgorin bound omega_i^2 <= row_i / m_i (safe): a node gets
-    m_i = row_i (dt_target / safety_factor)^2 / 4 when its own mass is smaller. Returns
-    the added mass (kg) and its fraction of the physical mass.
+    Selective: a node gets mass only when its own per-node Gershgorin bound
+    omega_i^2 <= row_i / m_i (safe; row_i = sum_j |K_ij| of its tets and bonds) is below the
+    target: then m_i = row_i (dt_target / safety_factor)^2 / 4. On a uniform mesh asked for a
+    step above its limit that is nearly every node; ``nodes_scaled_fraction`` says how many.
+
+    Nodes on faces in compression-only contact from the start (an unbonded pre-crack with
+    [failure] contact on) need more: the faces sit at zero gap and the contact switches on and
+    off at the mesh's highest frequencies. Central differences conserve
+    1/2 v (M - dt^2 K / 4) v + 1/2 u K u for a fixed K; a switch of the contact's share c of a
+    node's stiffness changes it by rho = c s / (1 - s) relative, s = dt^2 row_i / (4 m_i). At the
+    limit (s -> safety^2 = 0.81 where every node is scaled to it) rho exceeds 1 and the switching
+    pumps energy in: the DCB of issue 17 went unstable before any bond softened. Those nodes get
+    m_i >= dt^2 (row_i + contact_row_i / CONTACT_KICK_MAX) / 4 (rho <= CONTACT_KICK_MAX) at the
+    step the run will take: the step the scaled masses allow (Lanczos, memoised for the run) is
+    checked and the contact nodes re-scaled for it. Faces of bonds deleted later are not given
+    this margin (they open past the critical opening before their contact can act).
+
+    Returns dt_target, the added mass (kg) and its fraction of the physical mass, nodes_scaled
+    (and its fraction of all nodes), the contact nodes and how many of them got mass, and the
+    step the contact margin was set for (None without contact nodes).
     """
     tet_rows = _shared_row_sums(system, _tet_row_sums(system.geometry, system.lam, system.mu))
     rows = (tet_rows + _bond_row_sums(system)[None, :]).max(axis=0)
     needed = rows * (dt_target / safety_factor) ** 2 / 4.0
     m0 = system.mass.copy()
-    system.mass[:] = np.maximum(m0, needed)
+    scaled = np.maximum(m0, needed)
+    system.mass[:] = scaled
+    crow = _contact_rows(system)
+    contact = crow > 0.0
+    dt_contact = None
+    if contact.any():
+        # the step the run takes is safety x the Lanczos limit of the scaled masses, >= dt_target;
+        # extra mass on the contact nodes only lowers the frequencies (lengthens that step), so
+        # set their margin a little above it and check
+        dt_contact = float(max(dt_target, safety_factor * stable_time_step(system, tol=1e-3).dt_stable) * 1.02)
+        for _ in range(3):
+            need_c = dt_contact ** 2 * (rows + crow / CONTACT_KICK_MAX) / 4.0
+            system.mass[:] = np.where(contact, np.maximum(scaled, need_c), scaled)
+            dt_run = safety_factor * stable_time_step(system).dt_stable
+            if dt_run <= dt_contact:
+                break
+            dt_contact = float(dt_run * 1.02)
+    grew = system.mass > m0
     added = float(system.mass.sum() - m0.sum())
+    n = int(system.n_nodes)
     return {"dt_target": dt_target, "added_mass_kg": added, "added_fraction": added / float(m0.sum()),
-            "nodes_scaled": int(np.count_nonzero(needed > m0))}
+            "nodes_scaled": int(np.count_nonzero(grew)), "nodes_scaled_fraction": float(np.count_nonzero(grew)) / n,
+            "n_nodes": n, "contact_nodes": int(np.count_nonzero(contact)),
+            "contact_nodes_scaled": int(np.count_nonzero(grew & contact)), "dt_contact": dt_contact,
+            "contact_kick_max": CONTACT_KICK_MAX}

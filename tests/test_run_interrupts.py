@@ -130,3 +130,33 @@ def test_resume_extends_a_finished_run_bitwise_and_refuses_an_edited_material(tm
     again = _series(out)
     for key in KEYS:
         np.testing.assert_array_equal(again[key], uninterrupted[key], err_msg=key)
+
+
+def test_resume_refuses_a_mesh_file_changed_on_disk(tmp_path):
+    import meshio
+
+    from gdem_fracture.mesh.box import structured_box
+
+    def write(n):
+        box = structured_box((2, 2, n), (0.02, 0.02, 0.01 * n))
+        meshio.write(tmp_path / "bar.msh", meshio.Mesh(box.points, [("tetra", box.tets)]), file_format="gmsh22")
+
+    write(10)
+    text = ROD.read_text().replace('generator = "rod"', 'generator = "file"\nfile = "bar.msh"')
+    for key in ("length", "diameter", "n_tets", "optimize"):
+        text = "\n".join(line for line in text.splitlines() if not line.startswith(f"{key} ="))
+    scenario = tmp_path / "bar.toml"
+    scenario.write_text(text.replace("sections = [0.5, 0.25, 0.0, -0.25, -0.5]", "sections = []")
+                        .replace("min = [-0.01, -0.01, 0.5], max = [0.01, 0.01, 0.51]",
+                                 "min = [-1.0, -1.0, 0.0999], max = [1.0, 1.0, 0.1001]")
+                        .replace('kind = "semi_infinite_rod"', 'kind = "none"'))
+    out = tmp_path / "run"
+    first = subprocess.run(gdem("run", scenario, "--set", "time.end=2e-5", "--set", "output.plots=false", "--out",
+                                out, "--no-progress"), env=_env(tmp_path), capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    # the mesh file is edited after the run: 12 cells over the same length, the loaded end unmoved
+    box = structured_box((2, 2, 12), (0.02, 0.02, 0.1))
+    meshio.write(tmp_path / "bar.msh", meshio.Mesh(box.points, [("tetra", box.tets)]), file_format="gmsh22")
+    again = subprocess.run(gdem("run", "--resume", out, "--set", "time.end=4e-5"), env=_env(tmp_path),
+                           capture_output=True, text=True)
+    assert again.returncode == 2 and "another mesh" in again.stderr, again.stderr

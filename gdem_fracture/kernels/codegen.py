@@ -646,7 +646,10 @@ def bond_kernel_module(spec: KernelSpec | TractionSeparationLaw):
         tmp.write_text(source)
         os.replace(tmp, path)  # atomic: concurrent processes never see half a file
     module = import_module_from_file(path, f"gdem_fracture._generated.{key}")
-    check_law_compiles(module, spec.law)
+    import constitutive
+
+    if constitutive.REGISTRY.get(spec.law.name) is not spec.law:  # the built-in laws are tested to compile
+        check_law_compiles(module, spec.law)
     _loaded[key] = module
     return module
 

@@ -13,7 +13,6 @@ non-conformity probe); there is no Python loop over tets or faces.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from gdem_fracture.errors import InputError
 from gdem_fracture.mesh.tet_mesh import PhysicalGroup, TetMesh
@@ -292,6 +291,8 @@ def _check_conforming(points, p, tets, owner, local, src, chunk: int = 32768) ->
 
     hit_face = np.full(owner.size, -1, np.int64)
     cls = np.floor(np.log2(rad / rad.max())).clip(-60, 0).astype(np.int64)
+    from scipy.spatial import cKDTree  # (imported here: importing the mesh package stays cheap)
+
     for c in np.unique(cls):  # a few radius classes, not a loop over tets
         members = np.flatnonzero(cls == c)
         tree = cKDTree(cent[members])
@@ -327,6 +328,8 @@ def _check_conforming(points, p, tets, owner, local, src, chunk: int = 32768) ->
 
 def _coincident_points_note(points: np.ndarray, near: np.ndarray) -> str:
     """' (points a and b coincide)' if two of the points ``near`` coincide, else ''."""
+    from scipy.spatial import cKDTree
+
     q = points[near]
     scale = float(np.ptp(points, axis=0).max()) or 1.0
     pairs = cKDTree(q).query_pairs(1e-9 * scale, output_type="ndarray")
