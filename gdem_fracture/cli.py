@@ -131,6 +131,10 @@ def _run(args) -> int:
     if args.resume is None and args.scenario is None:
         raise InputError("gdem run needs a scenario file or --resume DIR",
                          "write gdem run SCENARIO.toml, or gdem run --resume RESULTS_DIR")
+    if args.resume is not None and args.scenario is not None:
+        raise InputError("gdem run takes a scenario file or --resume DIR, not both (a resumed run keeps the scenario "
+                         "it started with)", f"write gdem run --resume {args.resume} alone, or gdem run "
+                         f"{args.scenario} --out NEWDIR for a new run")
     if args.resume is not None:
         sim, out = Simulation.resume(args.resume, args.overrides), Path(args.resume)
     else:

@@ -496,6 +496,12 @@ CASES: tuple[Case, ...] = (
     Case("output-not-writable", "an output folder that cannot be created (a file is in the way)",
          "cannot write to the output folder", command="run", files=(("blocker", "a file\n"),),
          args=("--out", "{dir}/blocker/out")),
+    Case("output-used", "an output folder that holds another run's results (a second run into it)",
+         "holds another run's results (summary.json). Fix: pass --overwrite to replace them, or --out NEWDIR",
+         base="block", command="run", edit=_SHORT_RUN, files=(("out", "dir:"), ("out/summary.json", "{}\n"))),
+    Case("resume-and-scenario", "gdem run given both a scenario file and --resume DIR",
+         "gdem run takes a scenario file or --resume DIR, not both", base="block", command="run",
+         files=(("old", "dir:"),), args=("--resume", "{dir}/old")),
 )
 
 
