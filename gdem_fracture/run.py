@@ -178,14 +178,17 @@ class Run:
                              f"{system.mesh.n_tets} tets, points or tets changed since the run started)",
                              "restore the mesh file the run started from, or start the run again with --overwrite")
         self.tractions, self.velocities = resolve_loads(system, sc.loads)
+
+    def choose_step(self):
+        """Mass scaling (if asked) and the time step (or the checkpoint's)."""
+        sc, system = self.scenario, self.system
+        if self.ckpt is None:
+            # steps from a cheap bound, memory, the bond stiffness: before any Lanczos estimate
+            check_plausible(self.scenario, self.system, force=self.force, warn=self.log)
         self.mass_info = None
         if sc.time.mass_scaling_dt:
             self.mass_info = mass_scaling(system, sc.time.mass_scaling_dt, sc.time.safety_factor)
-
-    def choose_step(self):
         if self.ckpt is None:
-            # steps from a cheap bound, memory, the bond stiffness: before the Lanczos estimate
-            check_plausible(self.scenario, self.system, force=self.force, warn=self.log)
             self.dt, stable = choose_time_step(self.scenario, self.system)
             self.stable_info = stable.as_dict()
         else:

@@ -198,7 +198,8 @@ def _stable_time_step(system, tol: float, use_lanczos: bool) -> StableStep:
 
 
 # largest relative jump of the step's conserved energy that a contact switching on or off may
-# cause on a node (see mass_scaling); the DCB of issue 17 grew at 0.65 and was stable at 0.40
+# cause on a node (see mass_scaling). A scaled steel DCB with an unbonded pre-crack (issue 17's
+# kind) grew at rho = 0.65 on its crack-face nodes and was stable at 0.40; 0.25 keeps a margin
 CONTACT_KICK_MAX = 0.25
 
 
@@ -236,7 +237,8 @@ def mass_scaling(system, dt_target: float, safety_factor: float) -> dict:
     m_i >= dt^2 (row_i + contact_row_i / CONTACT_KICK_MAX) / 4 (rho <= CONTACT_KICK_MAX) at the
     step the run will take: the step the scaled masses allow (Lanczos, memoised for the run) is
     checked and the contact nodes re-scaled for it. Faces of bonds deleted later are not given
-    this margin (they open past the critical opening before their contact can act).
+    this margin (they open past the critical opening before their contact can act). The margin
+    applies whenever mass scaling is asked for, also where the target itself needs no mass.
 
     Returns dt_target, the added mass (kg) and its fraction of the physical mass, nodes_scaled
     (and its fraction of all nodes), the contact nodes and how many of them got mass, and the

@@ -120,7 +120,8 @@ def internal_energy(data) -> np.ndarray:
 
 def kinetic_ratio(data, until: int | None = None, threshold: float = 0.01) -> float:
     """max kinetic / internal energy over the records with internal energy above ``threshold`` x
-    its maximum (the engine's ``kinetic_ratio_max`` convention), up to record ``until``."""
+    its maximum, up to record ``until``: the report's pre-peak figure (the engine's own
+    ``quasi_static.kinetic_ratio_max`` judges against the running maximum from 20 % on)."""
     U = internal_energy(data)
     k = data["kinetic"]
     n = len(U) if until is None else until + 1
