@@ -10,7 +10,8 @@ import pytest
 
 from gdem_fracture import error_catalogue as cat
 from gdem_fracture import plausibility as pl
-from gdem_fracture.errors import EXIT_INPUT_ERROR, InputError
+from gdem_fracture.errors import InputError
+from helpers_cli import one_line
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,13 +26,7 @@ def _run(argv, folder, *extra):
     return cat.run_in_process(list(argv) + list(extra), folder)
 
 
-def _one_line(outcome, expect):
-    lines = outcome.stderr.strip().splitlines()
-    assert outcome.code == EXIT_INPUT_ERROR, outcome.stderr
-    assert len(lines) == 1 and "Traceback" not in outcome.stderr, outcome.stderr
-    assert lines[0].startswith("gdem: error: ") and "Fix: " in lines[0]
-    assert expect in lines[0], lines[0]
-    return lines[0]
+_one_line = one_line  # tests/helpers_cli.py
 
 
 @pytest.fixture

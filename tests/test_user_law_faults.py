@@ -14,6 +14,7 @@ import pytest
 
 from gdem_fracture import error_catalogue as cat
 from gdem_fracture.errors import EXIT_INPUT_ERROR, EXIT_UNSTABLE
+from helpers_cli import one_line
 
 ROOT = Path(__file__).resolve().parents[1]
 _OPENING = re.compile(r"at bond (\d+) \(node pair (\d)\), opening \(dn, ds1, ds2\) = \(([^)]*)\) m, t = ([0-9.e+-]+) s")
@@ -26,13 +27,7 @@ def _case(tmp_path, law: str, command="run", **extra):
     return cat.prepare(case, tmp_path)
 
 
-def _one_line(outcome, expect, code=EXIT_INPUT_ERROR):
-    lines = outcome.stderr.strip().splitlines()
-    assert outcome.code == code, outcome.stderr
-    assert len(lines) == 1 and "Traceback" not in outcome.stderr, outcome.stderr
-    assert lines[0].startswith("gdem: error: ") and "Fix: " in lines[0]
-    assert expect in lines[0], lines[0]
-    return lines[0]
+_one_line = one_line  # tests/helpers_cli.py
 
 
 def _law(folder):
