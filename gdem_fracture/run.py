@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -113,6 +114,13 @@ def execute(scenario: Scenario, out, *, mesh=None, checkpoint: dict | None = Non
         # steps, so no library call (gmsh, HDF5, a law) ever sees an exception in its middle
         return Run(scenario, out, guard, mesh=mesh, checkpoint=checkpoint, progress=progress, log=log,
                    stop_after_outputs=stop_after_outputs, recorders=recorders, force=force).go()
+
+
+def _import_plots():
+    try:
+        import gdem_fracture.output.report_plots  # noqa: F401
+    except Exception:  # the plots import it again when they are made, and report then
+        pass
 
 
 def resume_fix(out) -> str:
@@ -255,6 +263,8 @@ class Run:
         show = spec.progress if self.progress is None else self.progress
         bar = _progress_bar(integ, sc.time.end, show)
         bar.update(integ.state.step)
+        if spec.plots:  # matplotlib's import (~0.5 s) overlaps the loop on the other core
+            threading.Thread(target=_import_plots, daemon=True).start()
         self.t_loop0 = time.perf_counter()
         last_checkpoint = time.monotonic()
         k_done = self.k_start

@@ -504,7 +504,7 @@ def _after_sweep(k, dst, v, inv_m, h, dt, load_nodes, load_unit, load_ptr, amps,
         asum[j] += dt * a_mid
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # no GIL: the run's plotting import overlaps the loop
 def run_onepass(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotational, K, lumped, h, dt,
                 load_nodes, load_unit, load_ptr, amps, work, asum):
     """n fused steps from ua (u_1) and v (v_{1/2}); returns 0 when u_{n+1} ends in ua, 1 when in ub.
@@ -521,7 +521,7 @@ def run_onepass(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corota
     return n % 2
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # no GIL: the run's plotting import overlaps the loop
 def run_staged(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotational, K, lumped, h, dt,
                load_nodes, load_unit, load_ptr, amps, work, asum):
     """``run_onepass`` with the large-mesh form of the sweep."""
@@ -532,7 +532,7 @@ def run_staged(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotat
     return n % 2
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # no GIL: the run's plotting import overlaps the loop
 def run_deep(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotational, K, lumped, h, dt,
              load_nodes, load_unit, load_ptr, amps, work, asum, m, threads, staged):
     """``run_onepass`` (``staged``: ``run_staged``) for meshes where ``deep_fits``: while no load
@@ -556,7 +556,7 @@ def run_deep(n, ua, ub, v, grad, volume, pfix, inv_m4, inv_m, lam, mu, corotatio
     return n % 2
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # no GIL: the run's plotting import overlaps the loop
 def run_continuum(n, ua, ub, v, indptr, indices, vals, inv_m, h, dt, load_nodes, load_unit, load_ptr, amps, work,
                   asum):
     """``run_onepass`` for the small-strain continuum (assembled 3x3-block stiffness, shared nodes)."""
