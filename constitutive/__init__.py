@@ -16,6 +16,11 @@ REGISTRY: dict[str, TractionSeparationLaw] = {
 }
 
 
+def is_builtin(law) -> bool:
+    """Whether ``law`` is one of the built-in laws (not a law file or a law object of the user's)."""
+    return REGISTRY.get(getattr(law, "name", None)) is law
+
+
 def get_law(name: str) -> TractionSeparationLaw:
     from difflib import get_close_matches
 
@@ -70,4 +75,4 @@ def load_user_law(path, base_dir=None) -> TractionSeparationLaw:
     return law
 
 
-__all__ = ["LawError", "Parameter", "StateVariable", "TractionSeparationLaw", "REGISTRY", "get_law", "load_user_law"]
+__all__ = ["LawError", "is_builtin", "Parameter", "StateVariable", "TractionSeparationLaw", "REGISTRY", "get_law", "load_user_law"]

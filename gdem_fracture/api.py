@@ -293,21 +293,39 @@ class Simulation:
         return build_model(self.scene, self.mesh)
 
     def check(self, force: bool = False) -> dict:
-        """Validate scene and mesh and choose the step, run nothing: n_tets, n_bonds, dt, n_steps, ...
+        """Validate scene and mesh and choose the step, run nothing (what ``gdem check`` prints):
+        n_tets, n_bonds, n_nodes, mode, dt, dt_stable, limited_by, n_steps, mass_scaling, cost.
         Implausible scenes (gdem_fracture.plausibility) raise InputError unless ``force``."""
+        import numba
+
+        from gdem_fracture.kernels import threads_for
         from gdem_fracture.loads.nodal import resolve_loads
         from gdem_fracture.plausibility import check_plausible
         from gdem_fracture.run import choose_time_step, resolve_gauges
 
+        scene = self.scene
+        check_plausible(scene, force=force)  # a mesh target or a user dt beyond the limits: before meshing
         model = self.build()
-        resolve_loads(model.system, self.scene.loads)
-        resolve_gauges(model.system, self.scene.output.gauges)
-        check_plausible(self.scene, model.system, force=force)  # steps, memory, bond stiffness: before the Lanczos
-        dt, stable = choose_time_step(self.scene, model.system)
         s = model.system
+        numba.set_num_threads(threads_for(s.n_tets))  # as a run: a small scene on one thread
+        resolve_loads(s, scene.loads)
+        mass_info = None
+        if scene.time.mass_scaling_dt:
+            from gdem_fracture.stable_dt import mass_scaling
+
+            mass_info = mass_scaling(s, scene.time.mass_scaling_dt, scene.time.safety_factor)
+        resolve_gauges(s, scene.output.gauges)
+        check_plausible(scene, s, force=force)  # steps (Gershgorin), memory, bond stiffness: before the Lanczos
+        dt, stable = choose_time_step(scene, s)
+        if scene.output.sections:
+            from gdem_fracture.sampling import section_average_matrix
+
+            section_average_matrix(s.mesh, s.cells, s.n_nodes, scene.output.section_axis, scene.output.sections)
+        n_steps = int(np.ceil(scene.time.end / dt * (1 - 1e-12)))
+        cost = check_plausible(scene, s, dt, n_steps, force=force, warn=None)
         return {"n_tets": s.n_tets, "n_bonds": s.n_bonds, "n_nodes": s.n_nodes, "mode": s.kind, "dt": dt,
-                "dt_stable": stable.dt_stable, "limited_by": stable.describe(),
-                "n_steps": int(np.ceil(self.scene.time.end / dt * (1 - 1e-12)))}
+                "dt_stable": stable.dt_stable, "limited_by": stable.describe(), "n_steps": n_steps,
+                "mass_scaling": mass_info, "cost": cost}
 
     def run(self, t_end: float | None = None, progress: bool | None = True, *, out=None, log=None, resume: bool = False,
             overwrite: bool = False, force: bool = False, stop_after_outputs: int | None = None) -> "Results":

@@ -82,45 +82,16 @@ def _advise(args) -> int:
 
 
 def _check(args) -> int:
-    import numpy as np
+    """gdem check: exactly the Python API's Simulation.from_toml(...).check()."""
+    from gdem_fracture.api import Simulation
+    from gdem_fracture.plausibility import describe_cost
 
-    from gdem_fracture.loads.nodal import resolve_loads
-    from gdem_fracture.model_builder import build_model
-    from gdem_fracture.run import choose_time_step
-    from gdem_fracture.scenario import load_scenario
-
-    from gdem_fracture.plausibility import check_plausible, describe_cost
-
-    scenario = load_scenario(args.scenario, args.overrides)
-    check_plausible(scenario, force=args.force)  # a mesh target or a user dt beyond the limits: before meshing
-    model = build_model(scenario)
-    import numba
-
-    from gdem_fracture.kernels import threads_for
-
-    numba.set_num_threads(threads_for(model.system.n_tets))  # as gdem run: a small scene on one thread
-    resolve_loads(model.system, scenario.loads)
-    scaled = ""
-    if scenario.time.mass_scaling_dt:
-        from gdem_fracture.stable_dt import mass_scaling
-
-        info = mass_scaling(model.system, scenario.time.mass_scaling_dt, scenario.time.safety_factor)
-        scaled = f" (mass scaling added {info['added_fraction']:.2%} of the mass)"
-    from gdem_fracture.run import resolve_gauges
-
-    resolve_gauges(model.system, scenario.output.gauges)
-    check_plausible(scenario, model.system, force=args.force)  # steps (Gershgorin), memory, stiffness: before the Lanczos
-    dt, stable = choose_time_step(scenario, model.system)
-    s = model.system
-    if scenario.output.sections:
-        from gdem_fracture.sampling import section_average_matrix
-
-        section_average_matrix(s.mesh, s.cells, s.n_nodes, scenario.output.section_axis, scenario.output.sections)
-    n_steps = int(np.ceil(scenario.time.end / dt * (1 - 1e-12)))
-    cost = check_plausible(scenario, s, dt, n_steps, force=args.force, warn=None)
-    print(f"{scenario.name}: valid. {s.n_tets} tets, {s.n_bonds} bonds ({s.kind}); {stable.describe()}; "
-          f"dt = {dt:.4g} s{scaled}, {n_steps} steps to t = {scenario.time.end:g} s")
-    print(f"  {describe_cost(cost)}")
+    sim = Simulation.from_toml(args.scenario, args.overrides)
+    c = sim.check(force=args.force)
+    scaled = f" (mass scaling added {c['mass_scaling']['added_fraction']:.2%} of the mass)" if c["mass_scaling"] else ""
+    print(f"{sim.scene.name}: valid. {c['n_tets']} tets, {c['n_bonds']} bonds ({c['mode']}); {c['limited_by']}; "
+          f"dt = {c['dt']:.4g} s{scaled}, {c['n_steps']} steps to t = {sim.scene.time.end:g} s")
+    print(f"  {describe_cost(c['cost'])}")
     return EXIT_OK
 
 

@@ -648,7 +648,7 @@ def bond_kernel_module(spec: KernelSpec | TractionSeparationLaw):
     module = import_module_from_file(path, f"gdem_fracture._generated.{key}")
     import constitutive
 
-    if constitutive.REGISTRY.get(spec.law.name) is not spec.law:  # the built-in laws are tested to compile
+    if not constitutive.is_builtin(spec.law):  # the built-in laws are tested to compile
         check_law_compiles(module, spec.law)
     _loaded[key] = module
     return module
@@ -705,7 +705,7 @@ def check_law_compiles(module, law: TractionSeparationLaw) -> None:
            for ins in dis.get_instructions(fn)):
         # a law that raises keeps numba from running the kernel's bond loop in parallel, and numba says so
         # in a many-line warning at each compilation; the engine reports the law's exception itself
-        # (integrator.law_fault_from_exception), so that warning is not shown
+        # (law_faults.law_fault_from_exception), so that warning is not shown
         import warnings
 
         warnings.filterwarnings("ignore", message=r"(?s).*prange or pndindex loop will not be executed in parallel",
