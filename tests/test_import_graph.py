@@ -133,11 +133,11 @@ def test_engine_modules_do_not_import_the_scenario_loader():
 
 
 def test_the_front_ends_exist_and_the_scan_sees_their_imports():
-    # the list names real modules (api.py and report/ may still be on their way)
+    # the list names real modules
     for f in SCENARIO_FRONT_ENDS:
-        if f not in ("api.py", "report/"):
-            assert (ENGINE / f).exists(), f
-    assert any(_is(n, "gdem_fracture.scenario") for _, n in _imports(ENGINE / "cli.py"))
+        assert (ENGINE / f).exists(), f
+    # the CLI reaches the loader through the API (Simulation.from_toml): the scan sees it there
+    assert any(_is(n, "gdem_fracture.scenario") for _, n in _imports(ENGINE / "api.py"))
 
 
 def test_the_scan_finds_what_it_looks_for(tmp_path):
