@@ -67,7 +67,7 @@ def timed_steps(integ, steps):
 
 
 def bench(name, path, steps, warm, reps):
-    from gdem_fracture.kernels.tet_element import element_forces
+    from gdem_fracture.kernels.tet_element import NO_STRESS, element_forces
 
     sc, system, integ = build(path)
     T, nb = system.n_tets, system.n_bonds
@@ -82,7 +82,7 @@ def bench(name, path, steps, warm, reps):
     no_e = np.zeros(0)
 
     def element():
-        element_forces(u, f, g.grad, g.volume, system.lam, system.mu, system.corotational, no_e)
+        element_forces(u, f, g.grad, g.volume, system.lam, system.mu, system.corotational, no_e, NO_STRESS)
 
     ft = system.assembly.face_table
     no_e4 = np.zeros((4, 0))

@@ -43,11 +43,14 @@ BondSpec, FailureSpec, MaterialSpec, MeshSpec, ModelSpec = (_scene.BondSpec, _sc
 OutputSpec, ReferenceSpec, Scenario, TimeSpec = _scene.OutputSpec, _scene.ReferenceSpec, _scene.Scenario, _scene.TimeSpec
 TractionLoad, VelocityLoad, RandomField, Gauge = _scene.TractionLoad, _scene.VelocityLoad, _scene.RandomField, _scene.Gauge
 BondRegion = _scene.BondRegion
+InitialVelocity, InitialVelocityField, InitialRigidMotion = (_scene.InitialVelocity, _scene.InitialVelocityField,
+                                                             _scene.InitialRigidMotion)
 Constant, SmoothRamp, HalfSine, ThesisPulse, Table = (_scene.Constant, _scene.SmoothRamp, _scene.HalfSine,
                                                       _scene.ThesisPulse, _scene.Table)
 Box, Plane, Group = _scene.BoxSelector, _scene.PlaneSelector, _scene.GroupSelector
 Material, Model, Time, Output, Reference = MaterialSpec, ModelSpec, TimeSpec, OutputSpec, ReferenceSpec
 Traction, Velocity, Failure = TractionLoad, VelocityLoad, FailureSpec
+Contact = _scene.ContactSpec
 
 
 # ----------------------------------------------------------------------------- meshes
@@ -113,6 +116,7 @@ class Bond:
     fields: dict = field(default_factory=dict)
     regions: tuple = ()
     insertion: object = None  # Model(kind="adaptive"): the interior faces that may crack (default: all)
+    bonded: object = None  # Model(kind="adaptive") with an intrinsic law: the faces it bonds from the start
 
     def law_object(self):
         import constitutive
@@ -161,7 +165,7 @@ class Bond:
             law_file, name = Path(self.law[5:]).resolve(), self.law
         bond = BondSpec(law=name if isinstance(self.law, str) else law, parameters=values, law_file=law_file,
                         unbonded=self.unbonded, fields=dict(self.fields), regions=tuple(regions),
-                        insertion=self.insertion)
+                        insertion=self.insertion, bonded=self.bonded)
         if self.failure is None:
             crit = default_criterion(law)
             return bond, FailureSpec(criterion=crit.name if crit else None)
@@ -192,7 +196,10 @@ class Simulation:
     def __init__(self, mesh, material: MaterialSpec, *, time: TimeSpec, bond: Bond | None = None, loads=(),
                  model: ModelSpec | None = None, output: OutputSpec | None = None,
                  reference: ReferenceSpec | None = None, recorders=(), name: str = "simulation",
-                 description: str = ""):
+                 description: str = "", initial=(), contact=None):
+        """``initial``: initial velocities (InitialVelocity, InitialVelocityField, InitialRigidMotion),
+        applied once at t = 0 and summed (gdem_fracture.initial). ``contact``: a Contact, general
+        contact among the free surfaces (gdem_fracture.contact; None: none)."""
         tet_mesh = as_tet_mesh(mesh)
         if not isinstance(material, MaterialSpec):
             raise InputError(f"material must be a gdem_fracture.Material, got {type(material).__name__}",
@@ -211,23 +218,40 @@ class Simulation:
                                  "pass loads=[Traction(faces, direction, time_function), Velocity(...)]")
         if not isinstance(time, TimeSpec):
             raise InputError(f"time must be a gdem_fracture.Time, got {type(time).__name__}", "pass Time(end=...)")
+        from gdem_fracture.initial import validate as _check_initial
+
+        initial = _check_initial(initial)
+        from gdem_fracture.contact import validate as _check_contact
+
+        contact = _check_contact(contact, material)
+        if contact is not None and model.kind == "adaptive":
+            raise InputError("contact does not apply to Model(kind=\"adaptive\") yet (its inserted faces have their "
+                             "own contact)", "pass contact=None, or use kind \"continuum\" or \"particles\"")
         bond = bond or Bond()
         if model.kind == "continuum":
             bond_spec, failure = BondSpec(), FailureSpec()
         else:
             law = bond.law_object()
-            if law.extrinsic != (model.kind == "adaptive"):
+            intrinsic_on_faces = model.kind == "adaptive" and not law.extrinsic and bond.bonded is not None
+            if law.extrinsic != (model.kind == "adaptive") and not intrinsic_on_faces:
                 raise InputError(f"bond law '{law.name}' is {'' if law.extrinsic else 'not '}extrinsic: it needs "
                                  f"Model(kind={'adaptive' if law.extrinsic else 'particles'!r}), not {model.kind!r}",
                                  "extrinsic laws (camacho_ortiz, exponential_extrinsic) go with the adaptive mode, "
-                                 "the others with the particle mode")
+                                 "the others with the particle mode (or the adaptive one on Bond(bonded=...) faces)")
+            if bond.bonded is not None and not intrinsic_on_faces:
+                raise InputError("Bond(bonded=...) (pre-designated faces of an intrinsic law) applies to "
+                                 "Model(kind=\"adaptive\") with an intrinsic law only",
+                                 "remove bonded (particle mode bonds every face; an extrinsic law is inserted)")
+            if intrinsic_on_faces and bond.insertion is not None:
+                raise InputError(f"Bond(insertion=...): law '{law.name}' is intrinsic, it is not inserted (it is on "
+                                 "the bonded faces from the start)", "remove insertion, or use an extrinsic law")
             bond_spec, failure = bond.specs(material)
             if model.kind == "adaptive":
                 failure = FailureSpec()  # an inserted face separates by its own law
         mesh_spec = mesh if isinstance(mesh, MeshSpec) else MeshSpec(generator="file")
         scene = Scenario(name=name, description=description, mesh=mesh_spec, material=material, model=model,
                          bond=bond_spec, loads=tuple(loads), time=time, output=output or OutputSpec(progress=False, plots=False),
-                         reference=reference or ReferenceSpec(), failure=failure)
+                         reference=reference or ReferenceSpec(), failure=failure, initial=initial, contact=contact)
         self._init(dataclasses.replace(scene, document=describe_scene(scene)), tet_mesh)
         self.recorders = list(recorders)
 
@@ -298,6 +322,14 @@ class Simulation:
         if isinstance(parts.get("bond"), Bond):
             material = parts.get("material", self.scene.material)
             parts["bond"], parts["failure"] = parts["bond"].specs(material)
+        if "initial" in parts:
+            from gdem_fracture.initial import validate as _check_initial
+
+            parts["initial"] = _check_initial(parts["initial"])
+        if "contact" in parts:
+            from gdem_fracture.contact import validate as _check_contact
+
+            parts["contact"] = _check_contact(parts["contact"], parts.get("material", self.scene.material))
         scene = dataclasses.replace(self.scene, **parts)
         if scene.document.get("built_from") == "python":
             scene = dataclasses.replace(scene, document=describe_scene(scene))
@@ -328,6 +360,9 @@ class Simulation:
         s = model.system
         numba.set_num_threads(threads_for(s.n_tets))  # as a run: a small scene on one thread
         resolve_loads(s, scene.loads)
+        from gdem_fracture.initial import resolve_initial
+
+        resolve_initial(s, scene.initial)  # an initial velocity whose selector picks no node: refused here
         mass_info = None
         if scene.time.mass_scaling_dt:
             from gdem_fracture.stable_dt import mass_scaling
@@ -536,4 +571,4 @@ from gdem_fracture.recording import SeriesRecorder  # noqa: E402  (a public base
 __all__ = ["SeriesRecorder", "Simulation", "Results", "Fields", "Bond", "BondRegion", "Material", "Model", "Time", "Output", "Reference",
            "Traction", "Velocity", "Failure", "Gauge", "RandomField", "Box", "Plane", "Group", "Constant",
            "SmoothRamp", "HalfSine", "ThesisPulse", "Table", "rod", "notched_beam", "dcb", "as_tet_mesh",
-           "describe_scene"]
+           "describe_scene", "InitialVelocity", "InitialVelocityField", "InitialRigidMotion", "Contact"]

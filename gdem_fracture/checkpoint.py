@@ -22,7 +22,7 @@ from gdem_fracture.errors import InputError
 NAME = "checkpoint.h5"
 LEDGER_SCALARS = ("kinetic", "tet_strain", "bond", "bond_dissipated", "deleted_dissipated", "released", "contact",
                   "damping", "external_work", "largest", "damping_mass", "damping_local", "damping_stiffness",
-                  "damping_kinetic", "inserted")
+                  "damping_kinetic", "inserted", "initial_kinetic")
 DAMPING_SCALARS = ("kinetic_ke_last", "kinetic_ke_before", "kinetic_resets")  # gdem_fracture.damping
 
 
@@ -94,6 +94,8 @@ def restore(integ, data: dict) -> None:
     """Put a checkpoint's state into a freshly built integrator."""
     s, led = integ.state, integ.ledger
     integ.system.restore_history(data["history"])
+    if getattr(integ, "_contact", None) is not None:  # general contact: the free surface of the restored bonds
+        integ._contact.surface_changed()
     if data["u"].shape != s.u.shape:  # an adaptive system whose nodes split before the checkpoint
         s.u, s.v, s.f = (np.ascontiguousarray(data[k], dtype=np.float64) for k in ("u", "v", "f"))
         integ.inv_m = 1.0 / integ.system.mass

@@ -15,7 +15,8 @@ integrator itself), three kinds, each its own stage of the step (``gdem_fracture
   elastic stiffness (isotropic, max(k_n, k_t), the law's quadrature), scaled by 1 - D at each
   integration point of a law that declares a damage variable (a softening bond's damping fades
   with its stiffness; deleted bonds and contacts have none). A mode omega is damped at
-  xi = beta omega / 2.
+  xi = beta omega / 2. In the adaptive mode the tets are damped, not the inserted cohesive
+  faces (a softening face's damping would fade with it anyway).
 * **kinetic** (``[model] kinetic_damping = true``): adaptive dynamic relaxation. When the
   kinetic energy of the free dofs passes a peak (it is lower than at the step before), all
   their velocities are set to zero. ``kinetic_damping_correction = true`` also moves the free
@@ -138,10 +139,9 @@ class Damper:
         self.system, self.dt = system, float(dt)
         self.local, self.beta = float(local), float(stiffness)
         self.kinetic, self.correction = bool(kinetic), bool(correction)
-        if system.kind not in ("particles", "continuum") and (self.beta > 0.0 or self.correction):
-            raise InputError(f"[model] stiffness_damping and kinetic_damping_correction are not available for "
-                             f"model.kind = '{system.kind}'",
-                             "use local_damping or kinetic_damping (without the correction), or mass damping")
+        if system.kind not in ("particles", "continuum") and self.correction:
+            raise InputError(f"[model] kinetic_damping_correction is not available for model.kind = '{system.kind}'",
+                             "use kinetic_damping without the correction, local_damping, stiffness_damping or mass damping")
         self.ke_last = 0.0    # kinetic energy of the free dofs at the end of the last step
         self.ke_before = 0.0  # ... and of the step before it
         self.resets = 0
@@ -162,6 +162,8 @@ class Damper:
         # the damping force of the last step (the trapezoidal rule needs it) and this step's
         self.fd = {k: (np.zeros((3, n)), np.zeros((3, n)))
                    for k, on in (("local", self.local > 0.0), ("stiffness", self.beta > 0.0)) if on}
+        if self.beta > 0.0 and self.system.kind != "particles":
+            self._g = np.zeros((3, n))  # K v on the shared nodes
         self._du = np.zeros((3, n)) if self.correction else None
         self._scratch = np.zeros((3, n)) if self.correction else None
 
@@ -172,8 +174,7 @@ class Damper:
     # ------------------------------------------------------------------ stiffness damping
     def _prepare_stiffness(self):
         s = self.system
-        if s.kind == "continuum":
-            self._g = np.zeros((3, s.n_nodes))
+        if s.kind != "particles":  # continuum, adaptive (its tets; node_of, indptr read at each call: splits)
             if not s.corotational and getattr(s, "_bsr", None) is not None:
                 self._product = lambda u, v, out: _bsr(s, v, out)
             else:
@@ -203,7 +204,7 @@ class Damper:
 
     def _stiffness_forces(self, u, v, f, fd, fd_prev):
         s = self.system
-        if s.kind == "continuum":
+        if s.kind != "particles":
             self._product(u, v, self._g)
             return dk.add_scaled_force(f, v, self._g, self.beta, fd, fd_prev)
         g = s.geometry

@@ -15,7 +15,8 @@ dissipated and the elastic energy they still held when deleted stay in the ledge
 
 The ledger's balance residual is
 kinetic + tet strain + bond recoverable + bond dissipated (bonds in place and deleted)
-+ released at deletion + contact + damping work - external work. Local, stiffness-proportional
++ released at deletion + contact (the deleted bonds' faces and general contact) + damping work - external work (- the energy inserted faces start
+with, - the kinetic energy of the initial velocities: ``Ledger.initial_kinetic``). Local, stiffness-proportional
 and kinetic damping (``gdem_fracture.damping``) are stages of their own: in the force stage
 after the loads and mass damping, and at the end of the step (kinetic damping); the
 ledger's ``damping`` is the work of all of them, ``damping_<kind>`` its parts.
@@ -54,6 +55,7 @@ class Ledger:
     damping_kinetic: float = 0.0  # kinetic energy removed by kinetic damping (and its correction)
     external_work: float = 0.0
     inserted: float = 0.0  # energy the inserted faces start with (adaptive: t_start^2 / 2K of an extrinsic law)
+    initial_kinetic: float = 0.0  # kinetic energy of the initial velocities ([[initial]], gdem_fracture.initial)
     impulse: np.ndarray = field(default_factory=lambda: np.zeros(3))
     momentum: np.ndarray = field(default_factory=lambda: np.zeros(3))
     largest: float = 0.0  # largest energy term seen so far
@@ -65,7 +67,7 @@ class Ledger:
     @property
     def residual(self) -> float:
         return (self.kinetic + self.tet_strain + self.bond + self.dissipated + self.released + self.contact
-                + self.damping - self.external_work - self.inserted)
+                + self.damping - self.external_work - self.inserted - self.initial_kinetic)
 
 
 @dataclass
@@ -97,6 +99,7 @@ class ExplicitIntegrator:
         self.energy_tolerance = energy_tolerance
         n = system.n_nodes
         self.inv_m = 1.0 / system.mass
+        self._contact = getattr(system, "general_contact", None)  # [contact] (gdem_fracture.contact)
         self._fused = None
         from gdem_fracture.stages import fusable, step_stages
 
@@ -154,6 +157,10 @@ class ExplicitIntegrator:
             led = self.ledger
             led.tet_strain, led.bond, led.bond_dissipated, led.contact = (
                 e.tet_strain, e.bond_recoverable, e.bond_dissipated, e.contact)
+        if self._contact is not None:  # general contact among free surfaces: its energy in the contact row
+            ec = self._contact.forces(s.u, s.f)
+            if e is not None:
+                self.ledger.contact += ec
         for k, tr in enumerate(self.tractions):
             a = float(tr.time_function(np.array([s.time]))[0]) if amplitudes is None else amplitudes[k]
             add_nodal_load(s.f, tr.nodes, tr.unit_force, a)
@@ -267,6 +274,8 @@ class ExplicitIntegrator:
             led.bond_dissipated -= dis
             led.bond -= rel
             self.deletions.extend(rows)
+            if self._contact is not None:  # the deleted bonds' faces are free surface now
+                self._contact.surface_changed()
 
     def sync_nodes(self, resync_forces: bool = False):
         """Follow a system whose node count grew (``adaptive``: a vertex split): each new node

@@ -155,14 +155,15 @@ def _interior_faces(mesh: TetMesh, selector, key: str, what: str):
 
 def _adaptive_system(scenario: Scenario, mesh: TetMesh, law, corotational: bool):
     """Shared nodes; every interior face (or those [bond] insertion selects) may crack; [bond]
-    unbonded faces are cracked from the start."""
+    unbonded faces are cracked from the start; an intrinsic law is on the [bond] bonded faces."""
     from gdem_fracture.adaptive.system import AdaptiveSystem
 
     b = scenario.bond
     return AdaptiveSystem(mesh, scenario.material, law, _bond_parameters(scenario, mesh, law), corotational=corotational,
                           precracked=_interior_faces(mesh, b.unbonded, "unbonded", "the faces of the pre-crack"),
                           insertable=_interior_faces(mesh, b.insertion, "insertion", "the faces that may crack"),
-                          check_interval=scenario.model.insertion_interval)
+                          check_interval=scenario.model.insertion_interval,
+                          bonded=_interior_faces(mesh, b.bonded, "bonded", "the faces bonded from the start"))
 
 
 def build_model(scenario: Scenario, mesh: TetMesh | None = None) -> Model:
@@ -174,4 +175,9 @@ def build_model(scenario: Scenario, mesh: TetMesh | None = None) -> Model:
         check_mesh(mesh)
         mesh, _ = sort_tets(mesh, scenario.mesh.sort_axis)
     quality = mesh_quality(mesh)
-    return Model(mesh=mesh, quality=quality, system=build_system(scenario, mesh))
+    system = build_system(scenario, mesh)
+    if getattr(scenario, "contact", None) is not None:  # [contact]: general contact (gdem_fracture.contact)
+        from gdem_fracture.contact import GeneralContact
+
+        system.general_contact = GeneralContact(system, scenario.contact)
+    return Model(mesh=mesh, quality=quality, system=system)

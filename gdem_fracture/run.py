@@ -24,6 +24,7 @@ from gdem_fracture.interrupts import RunInterrupted
 from gdem_fracture.plausibility import check_plausible
 from gdem_fracture.quasi_static import kinetic_ratio_max, quasi_static_check
 from gdem_fracture.integrator import ExplicitIntegrator
+from gdem_fracture.initial import apply_initial, resolve_initial
 from gdem_fracture.loads.nodal import resolve_loads
 from gdem_fracture.model_builder import build_model
 from gdem_fracture.checkpoint import restore, write_checkpoint
@@ -192,6 +193,7 @@ class Run:
                              f"{system.mesh.n_tets} tets, points or tets changed since the run started)",
                              "restore the mesh file the run started from, or start the run again with --overwrite")
         self.tractions, self.velocities = resolve_loads(system, sc.loads)
+        self.initial = resolve_initial(system, sc.initial)  # [[initial]]: applied at t = 0 (open_outputs)
         if hasattr(system, "pin"):  # adaptive: a loaded vertex never splits (its load would stay on one side)
             for load in (*self.tractions, *self.velocities):
                 system.pin(load.nodes)
@@ -243,7 +245,9 @@ class Run:
                                         **damping_settings(sc.model))
         self.k_start, self.elapsed_before = 0, 0.0
         snapshots = ()
-        if self.ckpt is not None:
+        if self.ckpt is None:  # a fresh run: the initial velocities (a resume has the checkpoint's)
+            apply_initial(self.integ, self.initial, self.log)
+        else:
             restore(self.integ, self.ckpt)
             self.results.replay(self.ckpt["buffers"])
             snapshots = self.ckpt["snapshots"]
@@ -349,6 +353,9 @@ class Run:
         from gdem_fracture.report.fracture import fracture_summary
 
         summary = fracture_summary(out, sc, summary, model=self.model, log=self.log)
+        from gdem_fracture.analysis.cracks import crack_summary
+
+        summary = crack_summary(out, summary, plots=spec.plots, log=self.log)
         wall = self.elapsed_before + time.perf_counter() - self.t_wall0
         summary["wall_time_s"] = wall
         (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
@@ -394,6 +401,7 @@ class Run:
             "tet_steps_per_s": system.n_tets * steps_here / self.t_loop if self.t_loop > 0 else None,
             "energy_balance_error": balance,
             "energy_ledger_J": {n: float(series[n][-1]) for n in ENERGY_NAMES} if n_rec else {},
+            "initial_kinetic_J": integ.ledger.initial_kinetic,
             "kinetic_ratio_max": kinetic_ratio_max(series),
             "quasi_static_check": quasi_static_check(series, sc.model) if sc.model.quasi_static else None,
             "mass_scaling": self.mass_info,
@@ -401,6 +409,7 @@ class Run:
             "damping": damping_summary(sc.model, integ),
             "n_bonds_deleted": len(integ.deletions),
             "n_bonds_unbonded": getattr(system, "n_unbonded", 0),
+            "general_contact": integ._contact.summary() if integ._contact is not None else None,
             "adaptive": system.summary() if system.kind == "adaptive" else None,
             "mesh_quality": {k: v for k, v in self.model.quality.items() if np.isscalar(v)},
             "loads": [{"name": tr.name, "faces": tr.n_faces, "area_m2": tr.area} for tr in self.tractions],

@@ -160,6 +160,7 @@ class BondSpec:
     fields: dict = field(default_factory=dict)  # parameter name -> RandomField (per-bond values)
     regions: tuple = ()  # BondRegion, applied in order (a later region overrides an earlier one)
     insertion: "Selector | None" = None  # adaptive: the interior faces that may crack (default: all)
+    bonded: "Selector | None" = None  # adaptive with an intrinsic law: the faces bonded from the start
 
 
 @dataclass(frozen=True)
@@ -171,6 +172,18 @@ class FailureSpec:
     parameters: dict = field(default_factory=dict)
     contact: bool = True
     contact_stiffness: float | None = None  # N/m^3, default the law's normal elastic stiffness
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """General contact among free surfaces (gdem_fracture.contact): node-to-face penalty contact of
+    the mesh's boundary triangles (continuum) or of every tet face without a bond (particles).
+
+    None values take the defaults from the mesh: penalty E / (4 h), skin 0.2 h (h the median tet edge)."""
+
+    penalty: "float | dict | None" = None  # N/m^3 (or {"multiple_of_E": n, "per_length": h} from Python)
+    friction: float = 0.0  # Coulomb mu: only 0 (frictionless) is implemented
+    skin: float | None = None  # m: broad-phase margin, and the deepest penetration looked for
 
 
 @dataclass(frozen=True)
@@ -195,6 +208,46 @@ class VelocityLoad:
 
 
 Load = Union[TractionLoad, VelocityLoad]
+
+
+# ----------------------------------------------------------------------------- initial conditions
+# An initial velocity (m/s) of the nodes a selector picks (None: all nodes), evaluated at each
+# node's reference position x (m) and applied once before the first step (never on a resume).
+# Several entries add up (superposition); components a velocity load prescribes keep the
+# load's value (gdem_fracture.initial).
+@dataclass(frozen=True)
+class InitialVelocity:
+    """v = velocity (m/s), the same at every selected node."""
+
+    velocity: tuple[float, float, float]
+    nodes: "Selector | None" = None
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class InitialVelocityField:
+    """v = velocity + gradient (x - center): a linear field; gradient (1/s) is a 3 x 3 matrix given
+    by rows, e.g. eps_dot I (uniform expansion) or [[0, g, 0], [0, 0, 0], [0, 0, 0]] (simple shear)."""
+
+    gradient: tuple  # ((B00, B01, B02), (B10, ...), (B20, ...)) in 1/s
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s at ``center``
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m
+    nodes: "Selector | None" = None
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class InitialRigidMotion:
+    """v = velocity + angular_velocity x (x - center): a rigid motion (m/s, rad/s, m)."""
+
+    angular_velocity: tuple[float, float, float]  # rad/s
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s of the point ``center``
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m
+    nodes: "Selector | None" = None
+    name: str = ""
+
+
+Initial = Union[InitialVelocity, InitialVelocityField, InitialRigidMotion]
 
 
 @dataclass(frozen=True)
@@ -255,5 +308,7 @@ class Scenario:
     output: OutputSpec
     reference: ReferenceSpec
     failure: FailureSpec = field(default_factory=FailureSpec)
+    initial: tuple = ()  # Initial (InitialVelocity, InitialVelocityField, InitialRigidMotion), summed
+    contact: "ContactSpec | None" = None  # [contact]: general contact among free surfaces (None: off)
     source: Path | None = None
     document: dict = field(default_factory=dict)  # the validated TOML document, stored in results

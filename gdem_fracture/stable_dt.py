@@ -24,7 +24,7 @@ import scipy.sparse.linalg as sla
 
 import constitutive
 from gdem_fracture.kernels.codegen import bond_kernel_module
-from gdem_fracture.kernels.tet_element import element_forces
+from gdem_fracture.kernels.tet_element import NO_STRESS, element_forces
 from gdem_fracture.linear_stiffness import element_stiffness
 
 
@@ -107,14 +107,25 @@ def _bond_row_sums(system):
     return rows
 
 
+def _general_contact_rows(system) -> np.ndarray:
+    """(N,) Gershgorin rows of general contact ([contact], gdem_fracture.contact): 2 k_c A_node per
+    node that is or may become a surface node; zeros without it."""
+    gc = getattr(system, "general_contact", None)
+    return gc.row_sums() if gc is not None else np.zeros(system.n_nodes)
+
+
 def _stiffness_product(system):
     """v (3, N) -> K v through the compiled kernel, linearised (small strain, elastic bonds)."""
     if system.kind in ("continuum", "adaptive"):
+        # adaptive: the tets only (the faces' bound is added apart; evaluating their law at the
+        # Lanczos vectors would also advance its state: an intrinsic face would be broken)
+        forces = system.tet_forces if system.kind == "adaptive" else system.forces
+
         def apply(v, out):
             cor = system.corotational
             system.corotational = False
             try:
-                system.forces(v, out)
+                forces(v, out)
             finally:
                 system.corotational = cor
             np.negative(out, out=out)
@@ -136,7 +147,7 @@ def _stiffness_product(system):
     no_tet_energy = np.zeros(0)
 
     def apply(v, out):
-        element_forces(v, out, g.grad, g.volume, system.lam, system.mu, False, no_tet_energy)
+        element_forces(v, out, g.grad, g.volume, system.lam, system.mu, False, no_tet_energy, NO_STRESS)
         linear(system.reference, v, out, coef, ft.own, ft.partner, ft.bond, no_contact, 0.0, params, no_field,
                dummy, dummy, no_energy)
         np.negative(out, out=out)
@@ -148,7 +159,8 @@ def _memo_key(system, tol, use_lanczos):
     kb = (system.elastic_bond_stiffness() if system.kind == "particles" else
           getattr(system, "contact_stiffness", 0.0))
     digest = hashlib.blake2b(np.ascontiguousarray(system.mass).view(np.uint8), digest_size=16).hexdigest()
-    return (float(tol), bool(use_lanczos), system.n_nodes, float(system.lam), float(system.mu), float(kb), digest)
+    kc = float(getattr(getattr(system, "general_contact", None), "penalty", 0.0))
+    return (float(tol), bool(use_lanczos), system.n_nodes, float(system.lam), float(system.mu), float(kb), digest, kc)
 
 
 def stable_time_step(system, tol: float = 1e-5, use_lanczos: bool = True) -> StableStep:
@@ -172,7 +184,8 @@ def _stable_time_step(system, tol: float, use_lanczos: bool) -> StableStep:
     m = system.mass
     tet_rows = _shared_row_sums(system, _tet_row_sums(system.geometry, system.lam, system.mu))
     bond_rows = _bond_row_sums(system)
-    gersh = (tet_rows + bond_rows[None, :]).max(axis=0) / m
+    gc_rows = _general_contact_rows(system)
+    gersh = (tet_rows + (bond_rows + gc_rows)[None, :]).max(axis=0) / m
     w2_bound = float(gersh.max())
     node_g = int(np.argmax(gersh))
 
@@ -202,6 +215,8 @@ def _stable_time_step(system, tol: float, use_lanczos: bool) -> StableStep:
             node = int(np.argmax(amp))
             if system.kind == "adaptive" and bond_rows.any():  # + the contacts' bound (Weyl: both are PSD)
                 w2 += float((bond_rows / m).max())
+            if gc_rows.any():  # + general contact's bound (Weyl, as the adaptive contacts)
+                w2 += float((gc_rows / m).max())
         except sla.ArpackNoConvergence:
             pass  # keep the safe Gershgorin bound
     w = np.sqrt(w2)
@@ -209,7 +224,8 @@ def _stable_time_step(system, tol: float, use_lanczos: bool) -> StableStep:
         tet = node % system.n_tets
         part = "bonds" if bond_rows[node] > tet_rows[:, node].max() else "tet interior"
     else:
-        tets_of = np.nonzero((system.mesh.tets == node).any(axis=1))[0]
+        tets_of = (np.unique(np.nonzero(system.node_of == node)[0] % system.n_tets) if system.kind == "adaptive"
+                   else np.nonzero((system.mesh.tets == node).any(axis=1))[0])  # (adaptive: nodes split)
         tet = int(tets_of[np.argmin(system.geometry.volume[tets_of])]) if tets_of.size else -1
         part = "tet interior"
     return StableStep(
@@ -271,7 +287,7 @@ def mass_scaling(system, dt_target: float, safety_factor: float) -> dict:
     step the contact margin was set for (None without contact nodes).
     """
     tet_rows = _shared_row_sums(system, _tet_row_sums(system.geometry, system.lam, system.mu))
-    rows = (tet_rows + _bond_row_sums(system)[None, :]).max(axis=0)
+    rows = (tet_rows + (_bond_row_sums(system) + _general_contact_rows(system))[None, :]).max(axis=0)
     needed = rows * (dt_target / safety_factor) ** 2 / 4.0
     m0 = system.mass.copy()
     scaled = np.maximum(m0, needed)
@@ -291,6 +307,8 @@ def mass_scaling(system, dt_target: float, safety_factor: float) -> dict:
             if dt_run <= dt_contact:
                 break
             dt_contact = float(dt_run * 1.02)
+    if hasattr(system, "rescale_masses"):  # adaptive: the corner masses follow (nodes split later)
+        system.rescale_masses(m0)
     grew = system.mass > m0
     added = float(system.mass.sum() - m0.sum())
     n = int(system.n_nodes)

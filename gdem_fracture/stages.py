@@ -9,7 +9,7 @@ from the stages and from the law's declaration (``TractionSeparationLaw.frame_fr
 history: ``kernels.codegen.per_tet_obstacles``), never from a law's name nor from linearity.
 ``summary.json`` lists the stages of the run and whether it was fused.
 
-    kick_drift -> reset -> tet_forces -> [bonds] -> [contact] -> [failure] -> [tractions]
+    kick_drift -> reset -> tet_forces -> [bonds] -> [contact] -> [general_contact] -> [failure] -> [tractions]
       -> [damping] -> [stiffness_damping] -> [local_damping] -> kick -> [prescribed_velocities]
       -> ledger -> [kinetic_damping] -> (record, at output steps)
 """
@@ -54,10 +54,14 @@ def step_stages(system, tractions=(), velocities=(), damping: float = 0.0, *, lo
         stages.append(Stage("tet_forces", "elastic forces of the shared-node tets" +
                             (" (co-rotated)" if system.corotational else " (small strain)"), False,
                             "an adaptive mesh (its nodes split)"))
-        stages.append(Stage("cohesive_faces", f"law '{system.law.name}' on the inserted faces (extrinsic, "
-                            "with its contact)", False, "inserted cohesive faces"))
-        stages.append(Stage("insertion", f"faces at their strength ({system.law.strength}) inserted every "
-                            f"{system.check_interval} step(s), their vertices split", False, "cohesive insertion"))
+        if not system.extrinsic:  # an intrinsic law on pre-designated faces, nothing inserted
+            stages.append(Stage("cohesive_faces", f"law '{system.law.name}' on the {system.n_bonded} bonded faces "
+                                "(intrinsic, with its contact)", False, "cohesive faces"))
+        else:
+            stages.append(Stage("cohesive_faces", f"law '{system.law.name}' on the inserted faces (extrinsic, "
+                                "with its contact)", False, "inserted cohesive faces"))
+            stages.append(Stage("insertion", f"faces at their strength ({system.law.strength}) inserted every "
+                                f"{system.check_interval} step(s), their vertices split", False, "cohesive insertion"))
     else:
         stages.append(Stage("tet_forces", "constant-strain forces of each particle tet" +
                             (" (co-rotated)" if system.corotational else ""), True))
@@ -68,6 +72,11 @@ def step_stages(system, tractions=(), velocities=(), damping: float = 0.0, *, lo
         if system.failure is not None:
             stages.append(Stage("failure", f"criterion '{system.failure.criterion.name}': failed bonds deleted and "
                                 "logged", False, "a failure criterion"))
+    gc = getattr(system, "general_contact", None)
+    if gc is not None:  # [contact]: after the internal forces (and the bonds' own contact), before the failure check
+        at = next((i for i, s in enumerate(stages) if s.name == "failure"), len(stages))
+        stages.insert(at, Stage("general_contact", gc.describe(), False,
+                                "general contact (a pair list rebuilt as the surface moves)"))
     if tractions:
         stages.append(Stage("tractions", f"{len(tractions)} traction load(s) on boundary faces", True))
     if damping:

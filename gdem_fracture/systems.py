@@ -23,7 +23,7 @@ from constitutive.law import TractionSeparationLaw
 from gdem_fracture.kernels import continuum as ck
 from gdem_fracture.kernels import kernel_index
 from gdem_fracture.kernels.codegen import KernelSpec, bond_kernel_module
-from gdem_fracture.kernels.tet_element import element_forces, lame
+from gdem_fracture.kernels.tet_element import NO_STRESS, element_forces, lame
 from gdem_fracture.mesh.tet_mesh import TetMesh
 from gdem_fracture.particles import ParticleAssembly, TetGeometry, split_mesh
 from gdem_fracture.scene import MaterialSpec
@@ -192,7 +192,7 @@ class ParticleSystem:
         ft = self.assembly.face_table
         g = self.geometry
         energy = np.zeros((4, self.n_tets)) if with_energy else self._no_energy
-        element_forces(u, f, g.grad, g.volume, self.lam, self.mu, self.corotational, energy[0])
+        element_forces(u, f, g.grad, g.volume, self.lam, self.mu, self.corotational, energy[0], NO_STRESS)
         self._bond_stage(u, f, energy)
         if self.state_old.shape[0]:
             self.state_old, self.state_new = self.state_new, self.state_old
@@ -326,7 +326,7 @@ class ContinuumSystem:
         ck.gather(u, self.node_of, self._u_exp)
         g = self.geometry
         energy = self._energy if with_energy else self._no_energy
-        element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational, energy)
+        element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational, energy, NO_STRESS)
         ck.scatter_sum(self._f_exp, self.indptr, self.members, f)
         return Energies(tet_strain=float(energy.sum())) if with_energy else None
 

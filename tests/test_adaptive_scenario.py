@@ -56,10 +56,9 @@ def test_an_interrupted_adaptive_run_resumes_bitwise_through_its_splits(example,
 
 @pytest.mark.parametrize("sets, expect", [
     (["model.kind=particles"], "is extrinsic"),
-    (["bond.law=linear_softening"], "is not one"),
+    (["bond.law=linear_softening"], "is intrinsic .* bonded"),
     (["model.kind=continuum", "model.insertion_interval=2"], "insertion_interval applies"),
     (["model.insertion_interval=0"], "insertion_interval"),
-    (["time.mass_scaling_dt=1e-6"], "mass_scaling_dt is not available"),
     (["bond.penalty=1e9"], "too soft"),
 ])
 def test_the_adaptive_keys_refuse_what_does_not_fit_in_one_line(sets, expect):
@@ -100,3 +99,69 @@ def test_the_coarse_petersson_beam_cracks_up_its_ligament_in_adaptive_mode(tmp_p
         assert np.all(np.diff(t) >= 0.0) and y[0] == y.min()  # the first face inserted is at the notch tip
         assert np.all(f["insertions/effective_traction"][...] >= f["insertions/strength"][...])
     assert (out / "fields.xdmf").exists()
+
+
+INTERFACE = ROOT / "scenarios" / "petersson_beam_adaptive_interface.toml"
+
+
+@pytest.mark.parametrize("edit, expect", [
+    (('bonded = { group = "ligament" }', 'bonded = { group = "ligament" }\ninsertion = { group = "ligament" }'),
+     "intrinsic, it is not inserted"),
+    (('bonded = { group = "ligament" }', ''), "is intrinsic .* bonded"),
+    (('law = "exponential_softening"', 'law = "exponential_softening"\n'), None),  # the file as it is: valid
+])
+def test_an_intrinsic_law_in_adaptive_mode_goes_on_its_bonded_faces_only(tmp_path, edit, expect):
+    text = INTERFACE.read_text().replace(*edit)
+    (tmp_path / "s.toml").write_text(text)
+    if expect is None:
+        assert load_scenario(tmp_path / "s.toml").bond.bonded is not None
+        return
+    with pytest.raises(InputError, match=expect) as e:
+        load_scenario(tmp_path / "s.toml")
+    assert "\n" not in e.value.one_line()
+
+
+def test_bonded_faces_are_refused_in_particle_mode_and_with_an_extrinsic_law(tmp_path):
+    particle = (ROOT / "scenarios" / "petersson_beam_coarse.toml").read_text().replace(
+        "[bond]\n", '[bond]\nbonded = { group = "ligament" }\n', 1)
+    (tmp_path / "p.toml").write_text(particle)
+    with pytest.raises(InputError, match="bonded .* applies to"):
+        load_scenario(tmp_path / "p.toml")
+    extrinsic = BEAM.read_text().replace("[bond]\n", '[bond]\nbonded = { group = "ligament" }\n', 1)
+    (tmp_path / "e.toml").write_text(extrinsic)
+    with pytest.raises(InputError, match="bonded .* applies to"):
+        load_scenario(tmp_path / "e.toml")
+
+
+def test_the_rod_in_adaptive_mode_with_no_face_at_its_strength_is_the_continuum(tmp_path):
+    """The thesis rod (its pulse never reaches the extrinsic law's strength) in adaptive mode, at
+    the continuum's step: every series equals the continuum run's to round-off (no face is
+    inserted, the shared-node mesh is the continuum's)."""
+    import dataclasses
+
+    import gdem_fracture as gf
+
+    rod = gf.Simulation.from_toml(ROOT / "scenarios" / "thesis_rod_longitudinal.toml",
+                                  {"time.end": 1.0e-4, "output.plots": False, "output.field_interval": 5.0e-5})
+    cont = rod.replace(model=dataclasses.replace(rod.scene.model, kind="continuum"))
+    dt = cont.check()["dt"]
+    time = dataclasses.replace(rod.scene.time, dt=dt)
+    a = cont.replace(time=time).run(out=tmp_path / "continuum", progress=False)
+    adaptive = rod.replace(model=dataclasses.replace(rod.scene.model, kind="adaptive"),
+                           bond=gf.Bond("camacho_ortiz", {"sigma_c": 1.0e9, "G_c": 1.0e6, "beta": 1.0, "penalty": 1.0e13}),
+                           time=time)
+    b = adaptive.run(out=tmp_path / "adaptive", progress=False)
+    assert b.summary["mode"] == "adaptive" and b.summary["adaptive"]["inserted_faces"] == 0
+    assert b.summary["dt"] == a.summary["dt"] and b.summary["n_steps"] == a.summary["n_steps"]
+    for name in ("kinetic", "tet_strain", "external_work"):
+        x, y = a.series[name], b.series[name]
+        assert np.abs(y - x).max() <= 1e-12 * np.abs(x).max(), name
+    # the state itself: the displacements at the end, at every tet corner (the adaptive fields' layout)
+    corners = rod.build().mesh.tets.T.reshape(-1)
+    ua, ub = a.fields(-1).displacement[corners], b.fields(-1).displacement
+    assert np.abs(ub - ua).max() <= 1e-12 * np.abs(ua).max()
+    # the sections are read from the corners in adaptive mode, from the shared nodes in continuum
+    # mode: the same values summed in another order (measured 1.7e-12 of the largest velocity)
+    for name, x in a.sections.items():
+        if np.issubdtype(np.asarray(x).dtype, np.floating) and name != "positions":
+            np.testing.assert_allclose(b.sections[name], x, rtol=0, atol=1e-11 * np.abs(x).max(), err_msg=name)

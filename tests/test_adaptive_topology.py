@@ -10,7 +10,7 @@ from scipy.sparse.csgraph import connected_components
 import constitutive
 from gdem_fracture.adaptive.system import AdaptiveSystem
 from gdem_fracture.adaptive.topology import face_topology
-from gdem_fracture.kernels.cohesive_faces import tet_stresses
+from gdem_fracture.kernels.tet_element import element_forces
 from gdem_fracture.kernels.tet_element import lame
 from gdem_fracture.mesh.box import structured_box
 from gdem_fracture.scene import MaterialSpec
@@ -113,7 +113,8 @@ def test_face_topology_pairs_the_same_vertex_on_both_sides():
 
 
 @pytest.mark.parametrize("corotational", [False, True])
-def test_tet_stresses_of_a_uniform_strain_are_hookes_law(corotational):
+def test_the_element_kernels_stresses_of_a_uniform_strain_are_hookes_law(corotational):
+    """The stresses the insertion check reads (element_forces' stress output, material frame)."""
     mesh = structured_box((2, 2, 2), (0.02, 0.02, 0.02))
     from gdem_fracture.particles import TetGeometry
 
@@ -125,7 +126,7 @@ def test_tet_stresses_of_a_uniform_strain_are_hookes_law(corotational):
     x = (X @ (np.eye(3) + eps).T) @ R.T  # stretch, then (co-rotated) a rigid rotation
     u = np.ascontiguousarray((x - X).T)
     sig = np.zeros((6, mesh.n_tets))
-    tet_stresses(u, g.grad, lam, mu, corotational, sig)
+    element_forces(u, np.zeros_like(u), g.grad, g.volume, lam, mu, corotational, np.zeros(0), sig)
     want = lam * np.trace(eps) * np.eye(3) + 2 * mu * eps
     comp = [want[0, 0], want[1, 1], want[2, 2], want[1, 2], want[0, 2], want[0, 1]]
     for k in range(6):
@@ -238,4 +239,104 @@ def test_a_uniformly_pulled_bar_localises_and_its_ledger_closes():
     assert s.n_inserted > 8 and broken.size >= 8
     area = s.face_area
     assert 50.0 * area[broken].sum() <= led.bond_dissipated <= 50.0 * area[s.live].sum()
+    assert worst < 1e-3
+
+
+def _strained_moving_bar(seed=3):
+    """A bar in an arbitrary (random) state: displacements of a few 1e-6 m, velocities of 1 m/s."""
+    from gdem_fracture.integrator import ExplicitIntegrator
+
+    mesh = bar()
+    s = AdaptiveSystem(mesh, CONCRETE, _law(), _params(penalty=1.0e13))
+    integ = ExplicitIntegrator(s, [], [], 1.0e-8)
+    rng = np.random.default_rng(seed)
+    integ.state.u[:] = 1e-6 * rng.standard_normal(integ.state.u.shape)
+    integ.state.v[:] = rng.standard_normal(integ.state.v.shape)
+    integ.compute_forces()
+    return s, integ
+
+
+@pytest.mark.parametrize("planes", [(0.015,), (0.01, 0.02)])
+def test_a_split_keeps_every_nodes_acceleration(planes):
+    """Time continuity (Papoulia, Sam & Vavasis 2003; adaptive.continuity): the node pairs a split
+    separates start from the tractions that give every copy of a split node the acceleration the
+    node had, whatever the stress field (here an arbitrary one: the mean-stress traction would not
+    do it); so the forces after the split are those before, shared by mass."""
+    s, integ = _strained_moving_bar()
+    a_before = integ.state.f / s.mass
+    s._f_internal = integ.state.f.copy()
+    cut = np.nonzero(np.any([plane_faces(s, z) for z in planes], axis=0))[0]
+    s._insert(cut, time=0.0)
+    s._split(cut, integ.state.u)
+    integ.sync_nodes(resync_forces=True)
+    assert s.n_nodes == s.mesh.n_points + 9 * len(planes) and s.n_continuous_pairs == 3 * cut.size
+    a_after = integ.state.f / s.mass
+    np.testing.assert_allclose(a_after, a_before[:, s.mesh_node], rtol=1e-9, atol=1e-9 * np.abs(a_before).max())
+    # the same split with the pairs starting from the insertion traction (the old rule) jumps
+    s2, integ2 = _strained_moving_bar()
+    s2._continuous = False
+    s2._f_internal = integ2.state.f.copy()
+    s2._insert(cut, time=0.0)
+    s2._split(cut, integ2.state.u)
+    integ2.sync_nodes(resync_forces=True)
+    jump = np.abs(integ2.state.f / s2.mass - a_before[:, s2.mesh_node]).max()
+    assert jump > 1e-2 * np.abs(a_before).max()
+
+
+def test_mass_scaling_scales_the_corners_so_a_split_keeps_the_scaled_mass():
+    from gdem_fracture.stable_dt import mass_scaling, stable_time_step
+
+    s = AdaptiveSystem(bar(), CONCRETE, _law(), _params(penalty=1.0e13))
+    m0 = s.mass.sum()
+    dt0 = stable_time_step(s).dt_stable
+    target = 3.0 * dt0
+    info = mass_scaling(s, target, 0.9)
+    assert info["added_fraction"] > 0.5
+    np.testing.assert_allclose(np.bincount(s.node_of, weights=s._corner_mass), s.mass, rtol=1e-14)
+    scaled = s.mass.sum()
+    assert scaled == pytest.approx(m0 * (1 + info["added_fraction"]), rel=1e-12)
+    assert stable_time_step(s).dt_stable > 2.5 * dt0  # (the Lanczos + contact bound, not the per-node one)
+    cut = np.nonzero(plane_faces(s, 0.015))[0]
+    s._insert(cut, time=None)
+    s._split(cut)
+    assert s.n_nodes > s.mesh.n_points and s.mass.sum() == pytest.approx(scaled, rel=1e-14)
+
+
+def test_an_intrinsic_interface_on_a_plane_splits_at_once_and_dissipates_G_c_times_its_area():
+    """An intrinsic law on pre-designated faces (``bonded``): the plane's vertices are split from
+    the start (nothing else ever is), the stable-step estimate leaves the faces' law state alone,
+    and a bar pulled apart on the plane dissipates G_c x its cross-section (linear softening:
+    G_c = sigma_c delta_c / 2, exact) with its ledger closed."""
+    from gdem_fracture.integrator import ExplicitIntegrator
+    from gdem_fracture.loads.nodal import NodalVelocity
+    from gdem_fracture.loads.time_functions import ConstantFunction, SmoothRampFunction
+    from gdem_fracture.stable_dt import stable_time_step
+
+    mesh = structured_box((2, 2, 10), (0.01, 0.01, 0.05))
+    law = constitutive.get_law("linear_softening")
+    params = dict(sigma_c=3.0e6, delta_c=2.0e-5, beta=1.0, kappa=1.0, stiffness=6.0e12, penalty=6.0e12)
+    probe = AdaptiveSystem(mesh, CONCRETE, _law(), _params())
+    mid = plane_faces(probe, 0.025)
+    s = AdaptiveSystem(mesh, CONCRETE, law, params, bonded=mid)
+    assert s.n_bonded == 8 and s.n_nodes == mesh.n_points + 9 and pieces(s) == 2
+    assert not s.candidate.any()
+    state = s.state_old.copy()
+    dt = 0.9 * stable_time_step(s).dt_stable
+    np.testing.assert_array_equal(s.state_old, state)
+    z = mesh.points[:, 2]
+    top, bottom = np.nonzero(z > 0.05 - 1e-9)[0], np.nonzero(z < 1e-9)[0]
+    loads = [NodalVelocity("top", top, np.array([0, 1, 2]), np.array([0.0, 0.0, 1.0]),
+                           SmoothRampFunction(0.2, 2.0e-5)),
+             NodalVelocity("bottom", bottom, np.array([0, 1, 2]), np.zeros(3), ConstantFunction(0.0))]
+    integ = ExplicitIntegrator(s, [], loads, dt)
+    worst = 0.0
+    for k in range(1, 151):
+        integ.advance_to(k * 2.0e-6)
+        led = integ.measure()
+        if integ.state.time > 2.0e-5:
+            worst = max(worst, abs(led.residual) / led.largest)
+    assert s.n_nodes == mesh.n_points + 9  # nothing inserted or split during the run
+    assert np.all(s.state_old[s._damage_index][:, s.live] == 1.0)
+    G_c = 0.5 * params["sigma_c"] * params["delta_c"]
+    assert led.bond_dissipated == pytest.approx(G_c * 0.01 * 0.01, rel=1e-9)
     assert worst < 1e-3

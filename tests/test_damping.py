@@ -50,6 +50,10 @@ def bar(corotational=False, kind="particles"):
     mesh = structured_box((1, 1, NZ), (H, H, LENGTH))
     if kind == "continuum":
         return ContinuumSystem(mesh, ALU, corotational=corotational)
+    if kind == "adaptive":  # shared nodes, no face inserted: its tets are damped as the continuum's
+        from gdem_fracture.adaptive.system import AdaptiveSystem
+        params = dict(sigma_c=3.0e8, G_c=1.0e4, beta=1.0, penalty=1.0e16)
+        return AdaptiveSystem(mesh, ALU, constitutive.get_law("camacho_ortiz"), params, corotational=corotational)
     law = constitutive.get_law("linear_elastic")
     return ParticleSystem(mesh, ALU, law, {"stiffness": 100 * ALU.young_modulus / H}, corotational=corotational)
 
@@ -242,7 +246,7 @@ def test_a_run_with_stiffness_damping_takes_the_reduced_step_and_says_so():
 
 
 @pytest.mark.parametrize("kind, corotational", [("particles", False), ("particles", True), ("continuum", False),
-                                                ("continuum", True)])
+                                                ("continuum", True), ("adaptive", False), ("adaptive", True)])
 def test_stiffness_damping_force_is_minus_beta_k_v(kind, corotational):
     system = bar(corotational, kind)
     K = stiffness_matrix(system)

@@ -67,11 +67,11 @@ def test_thesis_bond_force_formula_on_one_bond():
     f = np.zeros_like(u)
     system.forces(u, f)
     # isolate the bond forces: subtract the element forces of the same displacement
-    from gdem_fracture.kernels.tet_element import element_forces
+    from gdem_fracture.kernels.tet_element import NO_STRESS, element_forces
 
     f_el = np.zeros_like(u)
     g = system.geometry
-    element_forces(u, f_el, g.grad, g.volume, system.lam, system.mu, False, np.zeros(0))
+    element_forces(u, f_el, g.grad, g.volume, system.lam, system.mu, False, np.zeros(0), NO_STRESS)
     fb = f - f_el
     A = bonds.area[b]
     for i in range(3):

@@ -19,10 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from gdem_fracture.adaptive.continuity import balancing_tractions, face_frames, separated_pairs
 from gdem_fracture.adaptive.topology import face_topology, split_vertices
 from gdem_fracture.kernels import continuum as ck
-from gdem_fracture.kernels.cohesive_faces import face_kernel_module, scatter_face_forces, tet_stresses
-from gdem_fracture.kernels.tet_element import element_forces
+from gdem_fracture.kernels.cohesive_faces import face_kernel_module, scatter_face_forces
+from gdem_fracture.kernels.tet_element import NO_STRESS, element_forces
 from gdem_fracture.mesh.tet_mesh import TetMesh
 from gdem_fracture.particles import TetGeometry
 from gdem_fracture.scene import MaterialSpec
@@ -38,14 +39,17 @@ class AdaptiveSystem:
 
     def __init__(self, mesh: TetMesh, material: MaterialSpec, law, law_parameters: dict,
                  corotational: bool = True, precracked: np.ndarray | None = None,
-                 insertable: np.ndarray | None = None, check_interval: int = 1):
-        """``law``: an extrinsic TractionSeparationLaw (``law.extrinsic``); ``law_parameters``:
+                 insertable: np.ndarray | None = None, check_interval: int = 1, bonded: np.ndarray | None = None):
+        """``law``: an extrinsic TractionSeparationLaw (``law.extrinsic``), or an intrinsic one with
+        ``bonded`` (n_faces,) bool, the pre-designated faces that carry it from the start (their
+        vertices split at once; nothing is inserted later); ``law_parameters``:
         name -> value or (n_faces,) array (per-face fields, face_adjacency order).
         ``precracked`` (n_faces,) bool: faces cracked from the start (a pre-crack: inserted fully
         damaged, so they meet only in the law's contact). ``insertable`` (n_faces,) bool: where
         insertion may happen (default everywhere). ``check_interval``: check every n-th step."""
-        if not getattr(law, "extrinsic", False):
-            raise ValueError(f"law '{law.name}' is not extrinsic")
+        self.extrinsic = bool(getattr(law, "extrinsic", False))
+        if not self.extrinsic and (bonded is None or not np.any(bonded)):
+            raise ValueError(f"law '{law.name}' is not extrinsic: it needs the faces it bonds (bonded)")
         elastic_body(self, mesh, material, corotational)
         self.law = law
         self.law_parameters = dict(law_parameters)
@@ -91,7 +95,7 @@ class AdaptiveSystem:
                                  for q in law.parameters], dtype=np.float64)
         self._pfield = (np.stack([np.asarray(law_parameters[n], dtype=np.float64) for n in fields])
                         if fields else np.zeros((0, 1)))
-        self._strength_index = [q.name for q in law.parameters].index(law.strength)
+        self._strength_index = [q.name for q in law.parameters].index(law.strength) if self.extrinsic else -1
         scalar = {k: float(np.max(v)) for k, v in self.law_parameters.items()}
         # the largest stiffness an inserted face has (normal contact, or its secant in shear), N/m^3
         self.contact_stiffness = float(max(law.elastic_stiffness(scalar)))
@@ -104,7 +108,8 @@ class AdaptiveSystem:
         self._damage_index = law.state_names.index(law.damage_state) if law.damage_state else -1
         self._module = face_kernel_module(law, tuple(fields))
 
-        self.candidate = np.ones(nf, dtype=np.uint8) if insertable is None else np.asarray(insertable, np.uint8).copy()
+        self.candidate = (np.zeros(nf, dtype=np.uint8) if not self.extrinsic else np.ones(nf, dtype=np.uint8)
+                          if insertable is None else np.asarray(insertable, np.uint8).copy())
         self.cracked = np.zeros(nf, dtype=np.uint8)
         self.live = np.zeros(0, dtype=np.int64)  # inserted faces, in insertion order
         self._margin = np.zeros(nf)
@@ -117,6 +122,9 @@ class AdaptiveSystem:
         self.insertion_energy = 0.0  # J: what the inserted faces held at insertion (the law's energy at zero opening)
         self.n_splits = 0
         self.n_precracked = 0
+        # pairs start from the force-balancing traction at their split (adaptive.continuity): lumped laws
+        self._continuous = law.quadrature == "lumped" and bool(self._ins_index)
+        self.n_continuous_pairs = 0
         if precracked is not None and np.any(precracked):
             idx = np.nonzero(precracked)[0]
             self.n_precracked = int(idx.size)
@@ -127,6 +135,13 @@ class AdaptiveSystem:
                 self.state_new[self._damage_index, :, idx] = 1.0
             self._split(idx)
             self.new_parent = np.zeros(0, dtype=np.int64)  # before any integrator: nothing to sync
+        self.n_bonded = 0
+        if bonded is not None:  # an intrinsic law on pre-designated faces: in place from the start
+            idx = np.nonzero(np.asarray(bonded, bool) & (self.cracked == 0))[0]
+            self.n_bonded = int(idx.size)
+            self._insert(idx, time=None)
+            self._split(idx)
+            self.new_parent = np.zeros(0, dtype=np.int64)
 
     # ------------------------------------------------------------------ nodes
     @property
@@ -144,6 +159,14 @@ class AdaptiveSystem:
         self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         self.members = order.astype(np.int64)
 
+    def rescale_masses(self, before: np.ndarray) -> None:
+        """After ``self.mass`` was changed in place from ``before`` (mass scaling): every corner of
+        a node takes the node's factor, so a later split divides the scaled mass by the tets on each
+        side as it divides the physical one."""
+        factor = self.mass / before
+        self._corner_mass = self._corner_mass * factor[self.node_of]
+        self.mass = np.bincount(self.node_of, weights=self._corner_mass, minlength=self.n_nodes)
+
     def pin(self, nodes) -> None:
         """Never split the vertices of these nodes (they carry a load: splitting would leave the
         load on one side only)."""
@@ -152,9 +175,12 @@ class AdaptiveSystem:
 
     # ------------------------------------------------------------------ forces
     def _internal(self, u, f, energy, commit: bool):
+        """f += internal forces (tets, inserted faces); ``commit``: a step's evaluation (the law
+        state advances; the tets' stresses are kept for the insertion check of the step)."""
         ck.gather(u, self.node_of, self._u_exp)
         g = self.geometry
-        element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational, energy)
+        element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational, energy,
+                       self._sig if commit else NO_STRESS)
         ck.scatter_sum(self._f_exp, self.indptr, self.members, f)
         rec = dis = 0.0
         if self.live.size:
@@ -170,6 +196,15 @@ class AdaptiveSystem:
                 self.state_old[:, :, ids] = self.state_new[:, :, ids]
         return rec, dis
 
+    def tet_forces(self, u: np.ndarray, f: np.ndarray) -> None:
+        """f = the tets' elastic forces alone (no cohesive face, no state advanced): the stable-step
+        estimate's product."""
+        ck.gather(u, self.node_of, self._u_exp)
+        g = self.geometry
+        element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational,
+                       self._no_energy, NO_STRESS)
+        ck.scatter_sum(self._f_exp, self.indptr, self.members, f)
+
     def forces(self, u: np.ndarray, f: np.ndarray, with_energy: bool = False) -> Energies | None:
         energy = self._energy if with_energy else self._no_energy
         rec, dis = self._internal(u, f, energy, commit=True)
@@ -183,10 +218,9 @@ class AdaptiveSystem:
         strength; split their vertices. Returns [] (nothing is deleted: the insertions are logged
         in ``insertions``); after a split ``n_nodes`` has grown and ``new_parent`` says how."""
         self._calls += 1
-        if self._calls % self.check_interval:
+        if not self.extrinsic or self._calls % self.check_interval:
             return []
-        g = self.geometry
-        tet_stresses(self._u_exp, g.grad, self.lam, self.mu, self.corotational, self._sig)
+        # the tets' stresses of this step's forces (element_forces wrote them)
         n_over = self._module.check_faces(self._sig, self.topology.pairs, self.face_normal, self.face_axis,
                                           self.candidate, self._params, self._pfield, self._margin, self._tloc)
         if n_over == 0:
@@ -197,7 +231,7 @@ class AdaptiveSystem:
         self._internal(u, self._f_internal, self._no_energy, commit=False)
         self._insert(idx, time)
         self.insertion_energy += self._energy_at_insertion(u, idx)
-        self._split(idx)
+        self._split(idx, u)
         return []
 
     def _energy_at_insertion(self, u, idx) -> float:
@@ -241,10 +275,13 @@ class AdaptiveSystem:
              float(ts[k]), float(mix[k]), float(self._margin[idx[k]] + strength[k]), float(strength[k]))
             for k in range(idx.size))
 
-    def _split(self, idx):
-        """Split the vertices of faces ``idx`` where their tets no longer connect."""
+    def _split(self, idx, u=None):
+        """Split the vertices of faces ``idx`` where their tets no longer connect; with ``u`` (a
+        step's displacements, not the pre-crack at construction) the node pairs that separate start
+        from the tractions that keep the forces continuous (``adaptive.continuity``)."""
         verts = np.unique(self.topology.vertices[idx].ravel())
         top = self.topology
+        before = self.node_of.copy()
         valence = top.vertex_ptr[verts + 1] - top.vertex_ptr[verts]
         parent = np.zeros(int(valence.sum()), dtype=np.int64)
         n_old = self.n_nodes
@@ -259,6 +296,68 @@ class AdaptiveSystem:
         self.mesh_node = np.concatenate([self.mesh_node, self.mesh_node[parent]])
         self.new_parent = np.concatenate([self.new_parent, parent])
         self._rebuild_scatter()
+        if u is not None and self._continuous and self.live.size:
+            self._start_separated_pairs(np.concatenate([u, u[:, parent]], axis=1), before, n_old, parent)
+
+    def _start_separated_pairs(self, u, before, n_old, parent):
+        """The insertion state of the pairs this split separated: the tractions that keep every
+        copy's acceleration (``adaptive.continuity``); their energy change is booked as inserted."""
+        live = self.live
+        co = self.topology.corners[live]
+        sep = separated_pairs(co, before, self.node_of)
+        if not sep.any():
+            return
+        N = self.n_nodes
+        f = np.zeros((3, N))  # each node's forces without the new pairs: its tets' and the older pairs'
+        for d in range(3):
+            f[d] = np.bincount(self.node_of, weights=self._f_exp[d], minlength=N)
+        k = live.size
+        fq = np.zeros((k, 9))
+        eb = np.zeros((k, 2))
+        self._module.cohesive_forces(self.reference, u, self.node_of, self.topology.corners, self.face_area, live,
+                                     self._params, self._pfield, self.state_old, self.state_new.copy(), fq, eb, False)
+        qn, pn = self.node_of[co[:, 0, :]], self.node_of[co[:, 1, :]]
+        old = (~sep) & (qn != pn)
+        for i in range(3):
+            on = old[:, i]
+            g = fq[on, 3 * i:3 * i + 3].T
+            for d in range(3):
+                f[d] += np.bincount(qn[on, i], weights=g[d], minlength=N)
+                f[d] -= np.bincount(pn[on, i], weights=g[d], minlength=N)
+        w = np.repeat(self.face_area[live][:, None] / 3.0, 3, axis=1)
+        T = balancing_tractions(f, self.mass, parent, n_old, qn[sep], pn[sep], w[sep])
+        rows = np.nonzero(sep.any(axis=1))[0]
+        faces = live[rows]
+        n, a, b = face_frames(self.reference, u, qn[rows], pn[rows])
+        before_e = self._face_energy(u, faces)
+        r_of = np.full(k, -1)
+        r_of[rows] = np.arange(rows.size)
+        kk, ii = np.nonzero(sep)
+        fr = r_of[kk]
+        local = np.stack([np.einsum("ij,ij->i", T, x[fr]) for x in (n, a, b)])  # (3, m)
+        for j, slot in enumerate(self._ins_index):
+            self.state_old[slot, ii, live[kk]] = local[j]
+        for j, st in enumerate(self.law.state):  # the rest of the pair's state restarts
+            if j not in self._ins_index:
+                self.state_old[j, ii, live[kk]] = st.initial
+        scratch = self.state_old.copy()
+        self._module.cohesive_forces(self.reference, u, self.node_of, self.topology.corners, self.face_area,
+                                     faces.astype(np.int64), self._params, self._pfield, self.state_old, scratch,
+                                     np.zeros((faces.size, 9)), np.zeros((faces.size, 2)), False)
+        self.state_old[:, ii, live[kk]] = scratch[:, ii, live[kk]]  # the law's state at zero opening
+        self.state_new[:, ii, live[kk]] = self.state_old[:, ii, live[kk]]
+        self.insertion_energy += self._face_energy(u, faces) - before_e
+        self.n_continuous_pairs += int(kk.size)
+
+    def _face_energy(self, u, faces) -> float:
+        """Recoverable energy (J) of faces ``faces`` now (their state unchanged)."""
+        if self.law.energy is None:
+            return 0.0
+        eb = np.zeros((faces.size, 2))
+        self._module.cohesive_forces(self.reference, u, self.node_of, self.topology.corners, self.face_area,
+                                     faces.astype(np.int64), self._params, self._pfield, self.state_old,
+                                     self.state_new.copy(), np.zeros((faces.size, 9)), eb, True)
+        return float(eb[:, 0].sum())
 
     def resync_forces(self, u, f):
         """After a split: f += (internal forces on the new topology) - (the ones f was built with),
@@ -289,7 +388,8 @@ class AdaptiveSystem:
         return {"law_state": self.state_old, "node_of": self.node_of, "candidate": self.candidate,
                 "cracked": self.cracked, "live": self.live, "mass": self.mass, "reference": self.reference,
                 "mesh_node": self.mesh_node,
-                "counters": np.array([self.n_inserted, self.n_splits, self._calls], dtype=np.int64),
+                "counters": np.array([self.n_inserted, self.n_splits, self._calls, self.n_continuous_pairs],
+                                     dtype=np.int64),
                 "insertion_energy": np.array([self.insertion_energy]),
                 "insertions": np.array(self.insertions, dtype=float).reshape(len(self.insertions), -1)
                 if self.insertions else np.zeros((0, len(INSERTION_FIELDS)))}
@@ -304,7 +404,8 @@ class AdaptiveSystem:
         self.mass = np.asarray(data["mass"], dtype=np.float64)
         self.reference = np.ascontiguousarray(data["reference"])
         self.mesh_node = np.asarray(data["mesh_node"], dtype=np.int64)
-        self.n_inserted, self.n_splits, self._calls = (int(x) for x in data["counters"])
+        counters = [int(x) for x in data["counters"]] + [0]  # (a checkpoint before the 4th counter)
+        self.n_inserted, self.n_splits, self._calls, self.n_continuous_pairs = counters[:4]
         self.insertion_energy = float(data["insertion_energy"][0])
         self.insertions = [tuple(r) for r in data["insertions"]]
         self._fq = np.zeros((self.live.size, 9))
@@ -315,6 +416,6 @@ class AdaptiveSystem:
         self._f_internal = None
 
     def summary(self) -> dict:
-        return {"inserted_faces": self.n_inserted, "insertion_energy_J": self.insertion_energy, "precracked_faces": self.n_precracked,
-                "node_splits": self.n_splits, "n_nodes_end": self.n_nodes, "dofs_end": 3 * self.n_nodes,
+        return {"inserted_faces": self.n_inserted, "bonded_faces": self.n_bonded, "insertion_energy_J": self.insertion_energy, "precracked_faces": self.n_precracked,
+                "node_splits": self.n_splits, "pairs_started_continuous": self.n_continuous_pairs, "n_nodes_end": self.n_nodes, "dofs_end": 3 * self.n_nodes,
                 "candidate_faces": int(self.candidate.sum())}

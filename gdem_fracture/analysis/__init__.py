@@ -1,1 +1,2 @@
-"""Analysis tools for the thesis-reproduction study: dispersion relations, f-k processing, effective modulus."""
+"""Analysis tools: dispersion relations, f-k processing, effective modulus (the thesis-reproduction study);
+crack analytics of a run's failure log (:mod:`.cracks`)."""

@@ -1,5 +1,6 @@
-"""Kernels of the adaptive mode: tet stresses, the insertion check of candidate faces, and the
-forces of inserted (cohesive) faces, the last two generated from the law's declaration.
+"""Kernels of the adaptive mode: the insertion check of candidate faces and the forces of
+inserted (cohesive) faces, both generated from the law's declaration (the tets' stresses come
+from the element kernel, ``tet_element.element_forces``).
 
 A candidate face is an interior face of the shared-node mesh. Its traction is taken from the
 mean of the two adjacent tets' stresses (constant-strain tets: one stress each), in the tets'
@@ -21,38 +22,6 @@ from __future__ import annotations
 import numba as nb
 
 from gdem_fracture.kernels.codegen import KernelSpec, _Gen, law_module
-from gdem_fracture.kernels.tet_element import hooke, polar_rotation
-
-
-@nb.njit(parallel=True, cache=True, error_model="numpy")
-def tet_stresses(u, grad, lam, mu, corotational, sig):
-    """sig (6, T) = the tets' stresses (xx, yy, zz, yz, xz, xy) in their material frame, from the
-    exploded displacements u (3, 4T) (node a*T + t): sigma = lam tr(E) I + 2 mu E with E = U - I
-    (co-rotated: F = R U) or E = sym(grad u) (small strain)."""
-    T = grad.shape[1]
-    for t in nb.prange(T):
-        h = [0.0] * 9
-        for a in range(1, 4):
-            for i in range(3):
-                d = u[i, a * T + t] - u[i, t]
-                for j in range(3):
-                    h[3 * i + j] += d * grad[3 * (a - 1) + j, t]
-        if corotational:
-            f00 = 1.0 + h[0]; f01 = h[1]; f02 = h[2]
-            f10 = h[3]; f11 = 1.0 + h[4]; f12 = h[5]
-            f20 = h[6]; f21 = h[7]; f22 = 1.0 + h[8]
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = polar_rotation(f00, f01, f02, f10, f11, f12, f20, f21, f22)
-            # U = R^T F
-            e00 = r00 * f00 + r10 * f10 + r20 * f20 - 1.0
-            e11 = r01 * f01 + r11 * f11 + r21 * f21 - 1.0
-            e22 = r02 * f02 + r12 * f12 + r22 * f22 - 1.0
-            e12 = 0.5 * ((r01 * f02 + r11 * f12 + r21 * f22) + (r02 * f01 + r12 * f11 + r22 * f21))
-            e02 = 0.5 * ((r00 * f02 + r10 * f12 + r20 * f22) + (r02 * f00 + r12 * f10 + r22 * f20))
-            e01 = 0.5 * ((r00 * f01 + r10 * f11 + r20 * f21) + (r01 * f00 + r11 * f10 + r21 * f20))
-        else:
-            e00 = h[0]; e11 = h[4]; e22 = h[8]
-            e12 = 0.5 * (h[5] + h[7]); e02 = 0.5 * (h[2] + h[6]); e01 = 0.5 * (h[1] + h[3])
-        sig[0, t], sig[1, t], sig[2, t], sig[5, t], sig[4, t], sig[3, t] = hooke(e00, e11, e22, e01, e02, e12, lam, mu)
 
 
 @nb.njit(cache=True)
@@ -153,14 +122,17 @@ class _FaceGen(_Gen):
         return "\n".join(L + ["    " + x if x else "" for x in body])
 
     def body(self):
+        if not self.law.extrinsic:  # an intrinsic law on pre-designated faces: nothing to check
+            return self.cohesive_forces() + "\n"
         return self.check_faces() + "\n\n\n" + self.cohesive_forces() + "\n"
 
 
 def face_kernel_module(law, field_parameters: tuple[str, ...] = ()):
-    """The imported generated module (``check_faces``, ``cohesive_forces``) of an extrinsic law."""
+    """The imported generated module of a law on faces: ``check_faces`` (extrinsic laws) and
+    ``cohesive_forces``."""
     spec = KernelSpec(law=law, field_parameters=tuple(field_parameters))
-    return law_module(spec, _FaceGen(spec).body(), "face_kernel",
-                      functions=(("effective_traction", law.effective_traction),))
+    functions = (("effective_traction", law.effective_traction),) if law.extrinsic else ()
+    return law_module(spec, _FaceGen(spec).body(), "face_kernel", functions=functions)
 
 
-__all__ = ["tet_stresses", "scatter_face_forces", "face_kernel_module"]
+__all__ = ["scatter_face_forces", "face_kernel_module"]

@@ -10,6 +10,7 @@ torque. In small-strain mode eps = sym(grad u) and P = sigma.
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 # Newton iterations of the polar decomposition: a fixed count keeps the loop branch-free
 # (vectorisable across tets). The iteration is rotation-equivariant and converges
@@ -77,7 +78,8 @@ def tet_kernel(u0x, u0y, u0z, u1x, u1y, u1z, u2x, u2y, u2z, u3x, u3y, u3z,
     """Internal forces on the 4 nodes of one tet and its strain energy, from scalars.
 
     u*: node displacements; g*: dN_a/dX_j of local nodes a = 1..3. Returns 12 force
-    components (node-major: f0x, f0y, f0z, f1x, ...) and the strain energy.
+    components (node-major: f0x, f0y, f0z, f1x, ...), the strain energy and the stress in the
+    tet's material frame (xx, yy, zz, yz, xz, xy; co-rotated: of E = U - I).
     """
     a1x = u1x - u0x; a1y = u1y - u0y; a1z = u1z - u0z
     a2x = u2x - u0x; a2y = u2y - u0y; a2z = u2z - u0z
@@ -116,15 +118,17 @@ def tet_kernel(u0x, u0y, u0z, u1x, u1y, u1z, u2x, u2y, u2z, u3x, u3y, u3z,
     f0x = -(f1x + f2x + f3x)
     f0y = -(f1y + f2y + f3y)
     f0z = -(f1z + f2z + f3z)
-    return (f0x, f0y, f0z, f1x, f1y, f1z, f2x, f2y, f2z, f3x, f3y, f3z, energy)
+    return (f0x, f0y, f0z, f1x, f1y, f1z, f2x, f2y, f2z, f3x, f3y, f3z, energy, s00, s11, s22, s12, s02, s01)
 
 
 @nb.njit(cache=True, error_model="numpy", boundscheck=False, _noalias=True)
 def element_block(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
                   fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
-                  g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, corotational, energy, want_energy):
+                  g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, corotational, energy, want_energy,
+                  sig, want_stress, lo):
     """One contiguous block of tets: 1-D arrays per node slot and component, one loop that
-    LLVM vectorises (no exceptions: error_model numpy; no aliasing within an array)."""
+    LLVM vectorises (no exceptions: error_model numpy; no aliasing within an array). With
+    ``want_stress`` the block's stresses go to sig[:, lo + t]."""
     for t in range(volume.shape[0]):
         r = tet_kernel(ux0[t], uy0[t], uz0[t], ux1[t], uy1[t], uz1[t], ux2[t], uy2[t], uz2[t],
                        ux3[t], uy3[t], uz3[t], g0[t], g1[t], g2[t], g3[t], g4[t], g5[t], g6[t], g7[t], g8[t],
@@ -135,22 +139,29 @@ def element_block(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
         fx3[t] = r[9]; fy3[t] = r[10]; fz3[t] = r[11]
         if want_energy:
             energy[t] = r[12]
+        if want_stress:
+            sig[0, lo + t] = r[13]; sig[1, lo + t] = r[14]; sig[2, lo + t] = r[15]
+            sig[3, lo + t] = r[16]; sig[4, lo + t] = r[17]; sig[5, lo + t] = r[18]
 
 
 BLOCK = 2048  # tets per block: the working set of a block stays in L2
 
 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
-def element_forces(u, f, grad, volume, lam, mu, corotational, energy):
+def element_forces(u, f, grad, volume, lam, mu, corotational, energy, stress):
     """f = internal forces of the independent tets (overwrites f); u, f: (3, 4T), node a*T + t.
 
-    ``energy`` (T,) receives each tet's strain energy when its length is T (a (0,) array skips it).
+    ``energy`` (T,) receives each tet's strain energy when its length is T (a (0,) array skips it);
+    ``stress`` (6, T) each tet's stress in its material frame (xx, yy, zz, yz, xz, xy; the
+    co-rotated one in the co-rotational kinematics) when it has T columns (a (6, 0) array skips it:
+    ``NO_STRESS``).
     Blocks of tets run in parallel; within a block the loop is vectorised.
     """
     T = volume.shape[0]
     U = u.reshape((3, 4, T))
     F = f.reshape((3, 4, T))
     want = energy.shape[0] == T
+    want_stress = stress.shape[1] == T
     n_blocks = (T + BLOCK - 1) // BLOCK
     for blk in nb.prange(n_blocks):
         lo = blk * BLOCK
@@ -164,7 +175,10 @@ def element_forces(u, f, grad, volume, lam, mu, corotational, energy):
                       F[1, 3, lo:hi], F[2, 3, lo:hi],
                       grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
                       grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi],
-                      volume[lo:hi], lam, mu, corotational, e, want)
+                      volume[lo:hi], lam, mu, corotational, e, want, stress, want_stress, lo)
+
+
+NO_STRESS = np.zeros((6, 0))  # element_forces' stress argument when no stress is wanted
 
 
 def lame(young_modulus: float, poisson_ratio: float) -> tuple[float, float]:

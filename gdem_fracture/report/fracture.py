@@ -607,7 +607,10 @@ def report(run_dir, render: bool = True, with_reference: bool = True, merge_summ
     (run_dir / REPORT_NAME).write_text(json.dumps(jsonable(res), indent=2) + "\n")
     if merge_summary:
         summ = json.loads((run_dir / "summary.json").read_text())
+        before = summ.get("fracture") or {}
         summ["fracture"] = fracture_block(res)
+        if "crack_analytics" in before:  # gdem_fracture.analysis.cracks' sub-block: kept
+            summ["fracture"]["crack_analytics"] = before["crack_analytics"]
         (run_dir / "summary.json").write_text(json.dumps(jsonable(summ), indent=2) + "\n")
     return res
 

@@ -20,6 +20,9 @@ Sections (required: scenario, mesh, material, time)::
                 regions: name, faces (selector), outside, parameters = { <law parameters> }
     [[loads]]   kind = "traction" | "velocity", name, faces | nodes, direction,
                 components (velocity), time_function
+    [[initial]] kind = "constant" | "linear" | "rigid", name, nodes (default all), velocity (m/s),
+                linear: gradient (3 x 3, 1/s), center (m); rigid: angular_velocity (rad/s), center (m)
+                (entries add up; gdem_fracture.initial)
     [time]      end, dt = "auto" | number, safety_factor, output_interval
     [output]    sections, section_axis, field_interval, plots, progress
     [reference] kind = "none" | "semi_infinite_rod", loaded_end, section
@@ -40,6 +43,7 @@ from gdem_fracture.errors import InputError, as_gdem_error
 from gdem_fracture.scene import (
     BondRegion,
     BondSpec,
+    ContactSpec,
     Gauge,
     FailureSpec,
     RandomField,
@@ -60,13 +64,18 @@ from gdem_fracture.scene import (
     TimeSpec,
     TractionLoad,
     VelocityLoad,
+    InitialRigidMotion,
+    InitialVelocity,
+    InitialVelocityField,
 )
 from gdem_fracture.scenario.overrides import apply_overrides
 
 UNITS_DOC = "docs/units.md"
 _REQUIRED = object()
 
-SECTIONS = ("scenario", "mesh", "material", "model", "bond", "failure", "loads", "time", "output", "reference")
+SECTIONS = ("scenario", "mesh", "material", "model", "bond", "failure", "contact", "loads", "initial", "time",
+            "output", "reference")
+CONTACT_KEYS = ("penalty", "friction", "skin")
 FAILURE_KEYS = ("criterion", "contact", "contact_stiffness")
 RANDOM_FIELD_KEYS = {"normal": ("mean", "std"), "uniform": ("low", "high"), "weibull": ("scale", "shape")}
 REQUIRED_SECTIONS = ("scenario", "mesh", "material", "time")
@@ -93,6 +102,10 @@ MODEL_KEYS = ("kind", "kinematics", "damping", "quasi_static", "kinetic_ratio_li
 LOAD_COMMON = ("kind", "name", "direction", "time_function")
 LOAD_TRACTION = ("faces",)
 LOAD_VELOCITY = ("nodes", "components")
+INITIAL_COMMON = ("kind", "name", "nodes")
+INITIAL_KINDS = {"constant": ("velocity",), "linear": ("gradient", "velocity", "center"),
+                 "rigid": ("angular_velocity", "velocity", "center")}
+INITIAL_KEYS = INITIAL_COMMON + ("velocity", "gradient", "angular_velocity", "center")
 TIME_KEYS = ("end", "dt", "safety_factor", "output_interval", "mass_scaling_dt")
 OUTPUT_KEYS = ("sections", "section_axis", "field_interval", "plots", "progress", "checkpoint_interval", "gauges")
 GAUGE_KEYS = ("name", "nodes", "minus", "direction", "point", "points", "minus_point", "minus_points", "tolerance")
@@ -624,21 +637,33 @@ def _parse_bond(doc: dict, model: ModelSpec, material: MaterialSpec, base_dir: P
     units = {p.name: p.unit for p in law.parameters}
     declared = {p.name: p for p in law.parameters}
     given, fields = {}, {}
-    if law.extrinsic != (model.kind == "adaptive"):
-        if law.extrinsic:
-            raise InputError(f"[bond] law '{law.name}' is extrinsic (put on a face when it reaches its strength): "
-                             f"it needs [model] kind = \"adaptive\", not \"{model.kind}\"",
-                             'set [model] kind = "adaptive", or use a law with an elastic branch (e.g. "linear_softening")')
-        raise InputError(f"[model] kind = \"adaptive\" inserts cohesive faces with an extrinsic law; '{law.name}' is not one",
-                         'use law = "camacho_ortiz" or "exponential_extrinsic" (docs/laws.md)')
+    if law.extrinsic and model.kind != "adaptive":
+        raise InputError(f"[bond] law '{law.name}' is extrinsic (put on a face when it reaches its strength): "
+                         f"it needs [model] kind = \"adaptive\", not \"{model.kind}\"",
+                         'set [model] kind = "adaptive", or use a law with an elastic branch (e.g. "linear_softening")')
+    if model.kind == "adaptive" and not law.extrinsic and not n.has("bonded"):
+        raise InputError(f"[model] kind = \"adaptive\" inserts cohesive faces with an extrinsic law; '{law.name}' is "
+                         "intrinsic (it has an elastic branch): it goes on pre-designated faces only, [bond] bonded",
+                         'use law = "camacho_ortiz" or "exponential_extrinsic" (docs/laws.md), or give '
+                         'bonded = { group = "ligament" } (the faces that carry the law from the start)')
     unbonded = _parse_selector(n.child("unbonded"), "unbonded") if n.has("unbonded") else None
-    insertion = None
+    insertion = bonded = None
     if n.has("insertion"):
         if model.kind != "adaptive":
             raise InputError("[bond] insertion (the faces that may crack) applies to [model] kind = \"adaptive\" only",
                              'remove it, or set [model] kind = "adaptive"')
+        if not law.extrinsic:
+            raise InputError(f"[bond] insertion: law '{law.name}' is intrinsic, it is not inserted (it is on the "
+                             "[bond] bonded faces from the start)", "remove insertion, or use an extrinsic law")
         insertion = _parse_selector(n.child("insertion"), "insertion")
-    own_keys = ("law", "unbonded", "regions", "insertion")
+    if n.has("bonded"):
+        if model.kind != "adaptive" or law.extrinsic:
+            raise InputError("[bond] bonded (pre-designated faces of an intrinsic law) applies to [model] kind = "
+                             "\"adaptive\" with an intrinsic law only",
+                             "remove bonded (particle mode bonds every face: use unbonded or [[bond.regions]]; an "
+                             "extrinsic law is inserted where [bond] insertion allows)")
+        bonded = _parse_selector(n.child("bonded"), "bonded")
+    own_keys = ("law", "unbonded", "regions", "insertion", "bonded")
     for key in n.data:
         if key in own_keys:
             continue
@@ -656,7 +681,7 @@ def _parse_bond(doc: dict, model: ModelSpec, material: MaterialSpec, base_dir: P
         raise InputError(f"[bond] {e.problem}", e.fix) from None
     regions = _parse_regions(n, law, law_name, given, material.young_modulus) if n.has("regions") else ()
     return BondSpec(law=law_name if law_file else law.name, parameters=values, law_file=law_file, fields=fields,
-                    unbonded=unbonded, regions=regions, insertion=insertion)
+                    unbonded=unbonded, regions=regions, insertion=insertion, bonded=bonded)
 
 
 def _parse_regions(n: Node, law, law_name: str, given: dict, young: float) -> tuple:
@@ -743,6 +768,31 @@ def _parse_failure(doc: dict, model: ModelSpec, bond: BondSpec, base_dir: Path |
     k_c = n.number("contact_stiffness", "N/m^3", None, gt=0.0, example="7.28e15") \
         if "contact_stiffness" in n.data else None
     return FailureSpec(criterion=crit.name, parameters=values, contact=contact, contact_stiffness=k_c)
+
+
+def _parse_contact(doc: dict, model: ModelSpec, material: MaterialSpec) -> ContactSpec | None:
+    """[contact] penalty (N/m^3 or { multiple_of_E, per_length }), friction (0 only), skin (m):
+    general contact among free surfaces (gdem_fracture.contact); None without the section."""
+    if "contact" not in doc:
+        return None
+    n = Node(doc["contact"], "contact")
+    n.check_keys(CONTACT_KEYS)
+    if model.kind == "adaptive":
+        raise InputError("[contact] does not apply to [model] kind = \"adaptive\" yet (its inserted faces have "
+                         "their own contact)", 'remove the [contact] section, or use kind = "continuum" or "particles"')
+    penalty = None
+    if n.has("penalty"):
+        penalty = _bond_value(n, "penalty", "N/m^3", material.young_modulus)
+        if not penalty > 0.0:
+            raise InputError(f"[contact] penalty = {_g(penalty)} N/m^3 is out of range: it must be > 0",
+                             "give a penalty > 0 N/m^3, e.g. penalty = { multiple_of_E = 10.0, per_length = 1.0e-3 }, "
+                             "or leave it out for E / (4 h)")
+    friction = n.number("friction", "", 0.0, ge=0.0, example="0.0", meaning="the Coulomb friction coefficient")
+    if friction > 0.0:
+        raise InputError(f"[contact] friction = {_g(friction)}: friction is not implemented yet (frictionless "
+                         "contact only)", "set friction = 0.0 or leave it out")
+    skin = n.number("skin", "m", None, gt=0.0, example="1.0e-4") if n.has("skin") else None
+    return ContactSpec(penalty=penalty, friction=friction, skin=skin)
 
 
 def _parse_time_function(n: Node, base_dir: Path):
@@ -884,6 +934,64 @@ def _parse_loads(doc: dict, base_dir: Path) -> tuple:
                 raise InputError(f"[loads.{i}] name = {show(load.name)} is already used by [loads.{seen[load.name]}]", "give every load its own name")
             seen[load.name] = i
     return tuple(loads)
+
+
+def _matrix3(n: Node, key: str, unit: str, example: str) -> tuple:
+    """A 3 x 3 matrix of finite numbers given by rows (``[[a, b, c], [d, e, f], [g, h, i]]``)."""
+    if not n.has(key):
+        n.require(key, f"a 3 x 3 matrix in {unit}, by rows", example)
+    value = n.data[key]
+    fix = f"write e.g. {n.prefix}{key} = {example}"
+    if not isinstance(value, list):
+        got = type_name(value)
+    elif len(value) != 3:
+        got = f"{len(value)} rows"
+    else:
+        bad = [i for i, row in enumerate(value) if not (isinstance(row, list) and len(row) == 3)]
+        got = ""
+        if bad:
+            row = value[bad[0]]
+            got = f"row {bad[0]} is " + (f"{len(row)} entries" if isinstance(row, list) else type_name(row))
+    if got:
+        raise InputError(f"{n.name(key)} must be a 3 x 3 matrix in {unit} (3 rows of 3 numbers), got {show(value)} "
+                         f"({got})", fix)
+    return tuple(tuple(_finite_number(f"{n.name(key)}[{i}][{j}]", x, f" in {unit}", fix, fix) for j, x in enumerate(row))
+                 for i, row in enumerate(value))
+
+
+def _parse_initial_entry(raw, index: int):
+    n = Node(raw, f"initial.{index}")
+    n.check_keys(INITIAL_KEYS, "initial velocity")
+    kind = n.string("kind", choices=tuple(INITIAL_KINDS))
+    own = INITIAL_KINDS[kind]
+    for key in n.data:
+        if key not in INITIAL_COMMON and key not in own:
+            users = [k for k, keys in INITIAL_KINDS.items() if key in keys]
+            raise InputError(f"{n.name(key)}: key '{key}' is only used with kind = "
+                             + " or ".join(f"'{u}'" for u in users) + f", not kind = '{kind}'",
+                             f"remove {key}, or set kind = '{users[0]}'")
+    name = n.string("name", "")
+    nodes = _parse_selector(n.child("nodes"), "nodes selector") if n.has("nodes") else None
+    if kind == "constant":
+        return InitialVelocity(velocity=n.vector3("velocity", "m/s", example="[1.0, 0.0, 0.0]"), nodes=nodes, name=name)
+    velocity = n.vector3("velocity", "m/s", (0.0, 0.0, 0.0), example="[0.0, 0.0, 0.0]")
+    center = n.vector3("center", "m", (0.0, 0.0, 0.0), example="[0.0, 0.0, 0.0]")
+    if kind == "linear":
+        gradient = _matrix3(n, "gradient", "1/s", "[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]")
+        return InitialVelocityField(gradient=gradient, velocity=velocity, center=center, nodes=nodes, name=name)
+    omega = n.vector3("angular_velocity", "rad/s", example="[0.0, 0.0, 100.0]")
+    return InitialRigidMotion(angular_velocity=omega, velocity=velocity, center=center, nodes=nodes, name=name)
+
+
+def _parse_initial(doc: dict) -> tuple:
+    """[[initial]]: initial velocities (gdem_fracture.initial), applied at t = 0; they add up."""
+    if "initial" not in doc:
+        return ()
+    raw = doc["initial"]
+    if not isinstance(raw, list):
+        raise InputError(f"initial must be an array of tables, got {show(raw)} ({type_name(raw)})",
+                         "write each initial velocity as an [[initial]] section (double brackets)")
+    return tuple(_parse_initial_entry(item, i) for i, item in enumerate(raw))
 
 
 def _parse_time(doc: dict) -> TimeSpec:
@@ -1028,18 +1136,17 @@ def parse_scenario(document: dict, base_dir: Path, source=None) -> Scenario:
     model = _parse_model(document)
     bond = _parse_bond(document, model, material, base_dir)
     failure = _parse_failure(document, model, bond, base_dir)
+    contact = _parse_contact(document, model, material)
     loads = _parse_loads(document, base_dir)
+    initial = _parse_initial(document)
     time = _parse_time(document)
     output = _parse_output(document)
     reference = _parse_reference(document)
     _check_positions(mesh, output, reference)
-    if model.kind == "adaptive" and time.mass_scaling_dt:
-        raise InputError("[time] mass_scaling_dt is not available in [model] kind = \"adaptive\" (the masses "
-                         "change as nodes split)", "remove mass_scaling_dt: the adaptive mesh runs at the continuum's step")
     return Scenario(
         name=name, description=description, mesh=mesh, material=material, model=model, bond=bond,
-        loads=loads, time=time, output=output, reference=reference, failure=failure,
-        source=Path(source) if source is not None else None, document=document,
+        loads=loads, time=time, output=output, reference=reference, failure=failure, initial=initial,
+        contact=contact, source=Path(source) if source is not None else None, document=document,
     )
 
 

@@ -1,0 +1,190 @@
+"""General contact among free surfaces: node-to-face penalty contact (the ``[contact]`` section).
+
+Opt-in (a scene without ``contact`` has none). The free surface is
+
+* continuum: the mesh's boundary triangles (shared nodes);
+* particles: every tet face without a bond: each tet's own boundary faces and the faces of
+  unbonded and deleted bonds (rebuilt when bonds are deleted: :meth:`GeneralContact.surface_changed`).
+
+A surface node that is behind a surface triangle of another tet (gap g < 0, |g| <= ``skin``), inside
+the triangle's projection, with its normal opposed to the triangle's, gets f = -k_c A_node g n
+(A_node: a third of its surface triangles' reference areas); the triangle's nodes take -f by the
+barycentric weights of the projection (momentum conserved exactly). A node is never in contact with
+a triangle of a tet that has the node's mesh vertex (its own tet; in particle mode the bonded
+neighbours' copies of its vertex, and the faces of its deleted bonds, whose compression is the
+bond law's contact). The energy 1/2 k_c A_node g^2 is recoverable: the ledger's ``contact`` row.
+
+Broad phase: a hashed uniform cell grid (``kernels.contact.build_pairs``), candidates within
+2 x skin of a triangle's box, rebuilt when a surface node has moved more than skin / 2 since the
+last build (Verlet-list style); the narrow phase runs every step (``kernels.contact.contact_forces``).
+Frictionless for now; edge-to-edge contact and the adaptive mode are not handled (docs/method.md).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gdem_fracture.errors import InputError
+from gdem_fracture.kernels import contact as kc
+from gdem_fracture.mesh.checks import FACE_NODES, boundary_faces
+from gdem_fracture.scene import ContactSpec
+
+# default penalty k_c = PENALTY_MULTIPLE x E / h (h: the median tet edge): a 10 m/s impact of two
+# aluminium blocks penetrates ~0.1 % of h (tests/test_general_contact.py); the step it costs: below
+PENALTY_MULTIPLE = 0.25
+SKIN_FRACTION = 0.2  # default skin = SKIN_FRACTION x h; also the deepest penetration looked for
+COS_MAX = -0.3  # a node's normal and the triangle's must be more than ~107 degrees apart
+BARYCENTRIC_TOL = 0.02  # a node just outside every triangle (a convex vertex's gap, a surface's edge) still in contact
+
+
+def validate(contact, material) -> ContactSpec | None:
+    """A Python ``Contact`` checked, its penalty in N/m^3 (``{"multiple_of_E": n, "per_length": h}``
+    is n E / h); one InputError line per bad value."""
+    if contact is None:
+        return None
+    if not isinstance(contact, ContactSpec):
+        raise InputError(f"contact must be a gdem_fracture.Contact, got {type(contact).__name__}",
+                         "pass contact=Contact(penalty=None, skin=None)")
+    k = contact.penalty
+    if isinstance(k, dict):
+        if set(k) != {"multiple_of_E", "per_length"}:
+            raise InputError(f"contact penalty table must have the keys multiple_of_E and per_length, got {sorted(k)}",
+                             "pass penalty={'multiple_of_E': 10.0, 'per_length': 1.0e-3}")
+        k = _positive("penalty multiple_of_E", k["multiple_of_E"], "") * material.young_modulus / \
+            _positive("penalty per_length", k["per_length"], "m")
+    elif k is not None:
+        k = _positive("penalty", k, "N/m^3")
+    skin = None if contact.skin is None else _positive("skin", contact.skin, "m")
+    mu = contact.friction
+    if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu) or mu < 0.0:
+        raise InputError(f"contact friction must be a finite number >= 0, got {mu!r}", "pass friction=0.0")
+    if mu > 0.0:
+        raise InputError(f"contact friction = {mu:g}: friction is not implemented yet (frictionless contact only)",
+                         "pass friction=0.0 or leave it out")
+    return ContactSpec(penalty=k, friction=0.0, skin=skin)
+
+
+def _positive(key, value, unit):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0.0:
+        raise InputError(f"contact {key} must be a finite number > 0{' in ' + unit if unit else ''}, got {value!r}",
+                         f"pass {key.split()[0]}=<a positive number{' in ' + unit if unit else ''}> or leave it out")
+    return float(value)
+
+
+def tet_size(mesh) -> float:
+    """The median edge length of the mesh's tets (m): the h of the defaults."""
+    p = mesh.points
+    t = mesh.tets
+    edges = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
+    lengths = np.concatenate([np.linalg.norm(p[t[:, a]] - p[t[:, b]], axis=1) for a, b in edges])
+    return float(np.median(lengths))
+
+
+class GeneralContact:
+    """The general-contact stage of one system (attached as ``system.general_contact``)."""
+
+    def __init__(self, system, spec: ContactSpec):
+        if system.kind not in ("continuum", "particles"):
+            raise InputError(f"[contact] does not apply to [model] kind = \"{system.kind}\" yet",
+                             "remove the [contact] section, or use kind = \"continuum\" or \"particles\"")
+        self.system = system
+        self.kind = system.kind
+        self.h = tet_size(system.mesh)
+        E = system.material.young_modulus
+        self.penalty_given = spec.penalty is not None
+        self.penalty = float(spec.penalty) if spec.penalty is not None else PENALTY_MULTIPLE * E / self.h
+        self.skin = float(spec.skin) if spec.skin is not None else SKIN_FRACTION * self.h
+        self.friction = 0.0
+        self.n_builds = 0
+        self.max_penetration = 0.0
+        self.active = 0
+        self.energy = 0.0
+        self._ref = np.ascontiguousarray(system.reference, dtype=np.float64)
+        self.surface_changed()
+
+    # ------------------------------------------------------------------ the free surface
+    def _free_faces(self):
+        """(faces (nf, 3) system nodes, tet (nf,), reference areas (nf,))."""
+        s = self.system
+        mesh = s.mesh
+        if self.kind == "continuum":
+            faces, tet, _ = boundary_faces(mesh.tets)
+            faces = faces.astype(np.int64)
+        else:
+            T = s.n_tets
+            fa, tet = np.nonzero(s.assembly.face_table.coef == 0.0)
+            faces = (FACE_NODES[fa] * T + tet[:, None]).astype(np.int64)
+        p = self._ref[:, faces]  # (3, nf, 3)
+        c = np.cross(p[:, :, 1] - p[:, :, 0], p[:, :, 2] - p[:, :, 0], axis=0)
+        return faces, tet.astype(np.int64), 0.5 * np.linalg.norm(c, axis=0)
+
+    def surface_changed(self):
+        """Rebuild the free surface (bonds deleted, a checkpoint restored) and force a new pair list."""
+        s = self.system
+        faces, tet, area = self._free_faces()
+        self.faces = np.ascontiguousarray(faces)
+        self.snodes = np.unique(faces)
+        self.floc = np.ascontiguousarray(np.searchsorted(self.snodes, faces), dtype=np.int64)
+        self.svert = np.ascontiguousarray(np.asarray(s.mesh_node)[self.snodes], dtype=np.int64)
+        self.fvert = np.ascontiguousarray(s.mesh.tets[tet], dtype=np.int64)
+        self.node_area = np.bincount(self.floc.ravel(), weights=np.repeat(area / 3.0, 3),
+                                     minlength=self.snodes.size)
+        self.ka = np.ascontiguousarray(self.penalty * self.node_area)
+        self._normal = np.zeros((3, self.snodes.size))
+        self._u_build = None
+
+    def row_sums(self) -> np.ndarray:
+        """(N,) Gershgorin rows of the contact: 4 k_c A_node per node that is or may become a surface
+        node (particles: every node, A_node from all three of its tet's faces through it). A node's own
+        pair gives 2 k_c A_node (k_c A_node on it, the same again to the triangle's nodes); as a node of
+        the triangles the other body's nodes penetrate (contact is two-way) it gets as much again."""
+        s = self.system
+        rows = np.zeros(s.n_nodes)
+        if self.kind == "continuum":
+            rows[self.snodes] = 4.0 * self.ka
+            return rows
+        T = s.n_tets
+        p = self._ref
+        for fa in range(4):  # every face of every tet, a third of its area to each of its nodes
+            idx = FACE_NODES[fa][:, None] * T + np.arange(T)[None, :]  # (3, T)
+            c = np.cross(p[:, idx[1]] - p[:, idx[0]], p[:, idx[2]] - p[:, idx[0]], axis=0)
+            a3 = np.linalg.norm(c, axis=0) / 6.0
+            for j in range(3):
+                rows[idx[j]] += 4.0 * self.penalty * a3
+        return rows
+
+    # ------------------------------------------------------------------ the stage
+    def _build(self, u):
+        self.ptr, self.cand, self.cell = kc.build_pairs(self._ref, u, self.snodes, self.svert, self.faces, self.floc,
+                                                        self.fvert, 2.0 * self.skin)
+        self._u_build = np.ascontiguousarray(u[:, self.snodes])
+        self.n_builds += 1
+
+    def forces(self, u, f) -> float:
+        """The contact forces at displacement u added into f; returns their energy (J)."""
+        if self.snodes.size == 0:
+            return 0.0
+        if self._u_build is None or kc.max_moved2(u, self.snodes, self._u_build) > (0.5 * self.skin) ** 2:
+            self._build(u)
+        e, n, deepest = kc.contact_forces(self._ref, u, f, self.snodes, self.faces, self.floc, self.ptr, self.cand,
+                                          self.ka, self.skin, COS_MAX, BARYCENTRIC_TOL, self._normal)
+        self.energy, self.active = e, n
+        if deepest > self.max_penetration:
+            self.max_penetration = deepest
+        return e
+
+    def describe(self) -> str:
+        return (f"node-to-face penalty contact of the free surfaces, k_c = {self.penalty:.3g} N/m^3, "
+                f"skin {self.skin:.3g} m (frictionless)")
+
+    def summary(self) -> dict:
+        return {"penalty_N_per_m3": self.penalty, "penalty_default": not self.penalty_given,
+                "penalty_multiple_of_E_per_h": self.penalty * self.h / self.system.material.young_modulus,
+                "skin_m": self.skin, "tet_size_m": self.h, "friction": self.friction,
+                "surface_nodes": int(self.snodes.size), "surface_faces": int(self.faces.shape[0]),
+                "pair_list_builds": self.n_builds, "active_pairs_last": int(self.active),
+                "max_penetration_m": self.max_penetration, "max_penetration_rel": self.max_penetration / self.h}
+
+
+__all__ = ["GeneralContact", "validate", "tet_size", "PENALTY_MULTIPLE", "SKIN_FRACTION"]

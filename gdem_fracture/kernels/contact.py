@@ -1,0 +1,308 @@
+"""Compiled kernels of general (node-to-face) penalty contact among free surfaces.
+
+Positions are x = reference + u, (3, N) arrays of system nodes. The free surface is given as
+
+* ``snodes`` (ns,): the system nodes on it; ``svert`` (ns,): each one's mesh vertex;
+* ``faces`` (nf, 3): its triangles as system nodes, ordered so the normal points out of their tet;
+  ``floc`` (nf, 3): the same as positions in ``snodes``; ``fvert`` (nf, 4): the mesh vertices of
+  each triangle's tet (a node at one of them is never in contact with that triangle).
+
+Broad phase (:func:`build_pairs`): a uniform cell grid hashed into buckets; every triangle's box,
+inflated by ``inflate``, is tested against the nodes of the (at most 8) cells it overlaps. The
+candidates come out node-major with the faces of a node in increasing order (CSR ``ptr``,
+``cand``), whatever the grid: the forces summed over them never depend on when the list was built.
+
+Narrow phase (:func:`contact_forces`): a surface node behind a candidate triangle (gap g < 0, no
+deeper than ``depth``), inside the triangle's projection (barycentric weights >= -``tol``), its normal opposed to the
+triangle's (n_node . n_face < ``cos_max``), gets f = -kA g n_face; the triangle's nodes get -f times the
+barycentric weights of the projection (the weights sum to 1: momentum is conserved exactly, and the
+pair of forces is collinear). Of several such triangles, one that holds the projection exactly before one that holds it only
+within ``tol``, then the one with the smallest penetration.
+Serial loops: deterministic sums (bitwise resume), no races on the triangles' nodes.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+_H1, _H2, _H3 = 73856093, 19349663, 83492791
+
+
+@nb.njit(cache=True)
+def _hash(ix, iy, iz, mask):
+    return ((ix * _H1) ^ (iy * _H2) ^ (iz * _H3)) & mask
+
+
+@nb.njit(cache=True)
+def max_moved2(u, snodes, u_build):
+    """Largest squared displacement of a surface node since the last build: (3, ns) ``u_build``."""
+    m = 0.0
+    for i in range(snodes.shape[0]):
+        n = snodes[i]
+        d = 0.0
+        for c in range(3):
+            e = u[c, n] - u_build[c, i]
+            d += e * e
+        if d > m:
+            m = d
+    return m
+
+
+@nb.njit(cache=True)
+def build_pairs(ref, u, snodes, svert, faces, floc, fvert, inflate):
+    """Candidate (node, face) pairs: the node lies in the face's box inflated by ``inflate`` and is
+    no vertex of the face's tet. Returns (ptr (ns + 1,), cand (n_pairs,) face indices, cell size)."""
+    ns = snodes.shape[0]
+    nf = faces.shape[0]
+    xs = np.empty((3, ns))
+    for i in range(ns):
+        n = snodes[i]
+        for c in range(3):
+            xs[c, i] = ref[c, n] + u[c, n]
+    lo = np.empty((3, nf))
+    hi = np.empty((3, nf))
+    cell = 0.0
+    for f in range(nf):
+        for c in range(3):
+            a = xs[c, floc[f, 0]]
+            b = xs[c, floc[f, 1]]
+            d = xs[c, floc[f, 2]]
+            mn = min(a, min(b, d)) - inflate
+            mx = max(a, max(b, d)) + inflate
+            lo[c, f] = mn
+            hi[c, f] = mx
+            if mx - mn > cell:
+                cell = mx - mn
+    cell *= 1.000001  # an inflated box then spans at most 2 cells per axis
+    if cell <= 0.0:
+        cell = 1.0
+    inv = 1.0 / cell
+    nb_ = 1
+    while nb_ < 2 * ns:
+        nb_ *= 2
+    mask = nb_ - 1
+    cx = np.empty((3, ns), dtype=np.int64)
+    key = np.empty(ns, dtype=np.int64)
+    count = np.zeros(nb_ + 1, dtype=np.int64)
+    for i in range(ns):
+        for c in range(3):
+            cx[c, i] = np.int64(np.floor(xs[c, i] * inv))
+        k = _hash(cx[0, i], cx[1, i], cx[2, i], mask)
+        key[i] = k
+        count[k + 1] += 1
+    for k in range(nb_):
+        count[k + 1] += count[k]
+    fill = count[:-1].copy()
+    order = np.empty(ns, dtype=np.int64)
+    for i in range(ns):
+        k = key[i]
+        order[fill[k]] = i
+        fill[k] += 1
+    # two passes over the faces: count, then fill (face-major)
+    fcount = np.zeros(nf + 1, dtype=np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            for f in range(nf):
+                fcount[f + 1] += fcount[f]
+            total = fcount[nf]
+            fnode = np.empty(total, dtype=np.int64)
+            pos = fcount[:-1].copy()
+        for f in range(nf):
+            i0 = np.int64(np.floor(lo[0, f] * inv))
+            i1 = np.int64(np.floor(hi[0, f] * inv))
+            j0 = np.int64(np.floor(lo[1, f] * inv))
+            j1 = np.int64(np.floor(hi[1, f] * inv))
+            k0 = np.int64(np.floor(lo[2, f] * inv))
+            k1 = np.int64(np.floor(hi[2, f] * inv))
+            for ix in range(i0, i1 + 1):
+                for iy in range(j0, j1 + 1):
+                    for iz in range(k0, k1 + 1):
+                        b = _hash(ix, iy, iz, mask)
+                        for q in range(count[b], count[b + 1]):
+                            i = order[q]
+                            if cx[0, i] != ix or cx[1, i] != iy or cx[2, i] != iz:
+                                continue  # another cell hashed to this bucket
+                            if (xs[0, i] < lo[0, f] or xs[0, i] > hi[0, f] or xs[1, i] < lo[1, f]
+                                    or xs[1, i] > hi[1, f] or xs[2, i] < lo[2, f] or xs[2, i] > hi[2, f]):
+                                continue
+                            v = svert[i]
+                            if v == fvert[f, 0] or v == fvert[f, 1] or v == fvert[f, 2] or v == fvert[f, 3]:
+                                continue
+                            if sweep == 0:
+                                fcount[f + 1] += 1
+                            else:
+                                fnode[pos[f]] = i
+                                pos[f] += 1
+    # node-major, faces ascending within a node (a stable counting sort of the face-major list)
+    total = fcount[nf]
+    ptr = np.zeros(ns + 1, dtype=np.int64)
+    for q in range(total):
+        ptr[fnode[q] + 1] += 1
+    for i in range(ns):
+        ptr[i + 1] += ptr[i]
+    cand = np.empty(total, dtype=np.int64)
+    put = ptr[:-1].copy()
+    for f in range(nf):
+        for q in range(fcount[f], fcount[f + 1]):
+            i = fnode[q]
+            cand[put[i]] = f
+            put[i] += 1
+    return ptr, cand, cell
+
+
+@nb.njit(cache=True)
+def brute_force_pairs(ref, u, snodes, svert, faces, floc, fvert, inflate):
+    """The same pairs as :func:`build_pairs` by testing every (node, face): (n_pairs, 2) rows
+    (node position in ``snodes``, face), node-major (for tests)."""
+    ns = snodes.shape[0]
+    nf = faces.shape[0]
+    out = np.empty((ns * nf, 2), dtype=np.int64)
+    m = 0
+    for i in range(ns):
+        n = snodes[i]
+        v = svert[i]
+        for f in range(nf):
+            if v == fvert[f, 0] or v == fvert[f, 1] or v == fvert[f, 2] or v == fvert[f, 3]:
+                continue
+            inside = True
+            for c in range(3):
+                x = ref[c, n] + u[c, n]
+                a = ref[c, faces[f, 0]] + u[c, faces[f, 0]]
+                b = ref[c, faces[f, 1]] + u[c, faces[f, 1]]
+                d = ref[c, faces[f, 2]] + u[c, faces[f, 2]]
+                if x < min(a, min(b, d)) - inflate or x > max(a, max(b, d)) + inflate:
+                    inside = False
+                    break
+            if inside:
+                out[m, 0] = i
+                out[m, 1] = f
+                m += 1
+    return out[:m].copy()
+
+
+@nb.njit(cache=True)
+def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max, tol, normal):
+    """Penalty forces of the penetrating pairs added into f (3, N). ``ka`` (ns,): k_c A_node (N/m);
+    ``normal`` (3, ns): scratch for the nodes' current normals. Returns (energy J, active pairs,
+    largest penetration m)."""
+    ns = snodes.shape[0]
+    nf = faces.shape[0]
+    normal[:, :] = 0.0
+    for q in range(nf):  # the nodes' normals: sums of their triangles' area vectors, now
+        p0 = faces[q, 0]
+        p1 = faces[q, 1]
+        p2 = faces[q, 2]
+        ax = ref[0, p1] + u[0, p1] - ref[0, p0] - u[0, p0]
+        ay = ref[1, p1] + u[1, p1] - ref[1, p0] - u[1, p0]
+        az = ref[2, p1] + u[2, p1] - ref[2, p0] - u[2, p0]
+        bx = ref[0, p2] + u[0, p2] - ref[0, p0] - u[0, p0]
+        by = ref[1, p2] + u[1, p2] - ref[1, p0] - u[1, p0]
+        bz = ref[2, p2] + u[2, p2] - ref[2, p0] - u[2, p0]
+        cx = ay * bz - az * by
+        cy = az * bx - ax * bz
+        cz = ax * by - ay * bx
+        for j in range(3):
+            i = floc[q, j]
+            normal[0, i] += cx
+            normal[1, i] += cy
+            normal[2, i] += cz
+    energy = 0.0
+    active = 0
+    deepest = 0.0
+    for i in range(ns):
+        if ptr[i + 1] == ptr[i]:
+            continue
+        n = snodes[i]
+        xs0 = ref[0, n] + u[0, n]
+        xs1 = ref[1, n] + u[1, n]
+        xs2 = ref[2, n] + u[2, n]
+        nn = np.sqrt(normal[0, i] ** 2 + normal[1, i] ** 2 + normal[2, i] ** 2)
+        if nn == 0.0:
+            continue
+        m0 = normal[0, i] / nn
+        m1 = normal[1, i] / nn
+        m2 = normal[2, i] / nn
+        best = -1
+        bstrict = False
+        bg = 0.0
+        bl0 = bl1 = bl2 = 0.0
+        bn0 = bn1 = bn2 = 0.0
+        for q in range(ptr[i], ptr[i + 1]):
+            fc = cand[q]
+            p0 = faces[fc, 0]
+            p1 = faces[fc, 1]
+            p2 = faces[fc, 2]
+            x00 = ref[0, p0] + u[0, p0]
+            x01 = ref[1, p0] + u[1, p0]
+            x02 = ref[2, p0] + u[2, p0]
+            e10 = ref[0, p1] + u[0, p1] - x00
+            e11 = ref[1, p1] + u[1, p1] - x01
+            e12 = ref[2, p1] + u[2, p1] - x02
+            e20 = ref[0, p2] + u[0, p2] - x00
+            e21 = ref[1, p2] + u[1, p2] - x01
+            e22 = ref[2, p2] + u[2, p2] - x02
+            c0 = e11 * e22 - e12 * e21
+            c1 = e12 * e20 - e10 * e22
+            c2 = e10 * e21 - e11 * e20
+            cn = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+            if cn == 0.0:
+                continue
+            n0 = c0 / cn
+            n1 = c1 / cn
+            n2 = c2 / cn
+            w0 = xs0 - x00
+            w1 = xs1 - x01
+            w2 = xs2 - x02
+            g = w0 * n0 + w1 * n1 + w2 * n2
+            if g >= 0.0 or g < -depth:
+                continue
+            if m0 * n0 + m1 * n1 + m2 * n2 > cos_max:
+                continue  # not facing the triangle (a body's own edge, a fold)
+            d00 = e10 * e10 + e11 * e11 + e12 * e12
+            d01 = e10 * e20 + e11 * e21 + e12 * e22
+            d11 = e20 * e20 + e21 * e21 + e22 * e22
+            d20 = w0 * e10 + w1 * e11 + w2 * e12
+            d21 = w0 * e20 + w1 * e21 + w2 * e22
+            den = d00 * d11 - d01 * d01
+            l1 = (d11 * d20 - d01 * d21) / den
+            l2 = (d00 * d21 - d01 * d20) / den
+            l0 = 1.0 - l1 - l2
+            lmin = min(l0, min(l1, l2))
+            if lmin < -tol:
+                continue
+            strict = lmin >= -1e-9
+            # a triangle that holds the projection beats one that holds it only within tol (a node
+            # over the gap a convex vertex or edge leaves, or just past the surface's edge); then
+            # the smallest penetration
+            if best < 0 or (strict and not bstrict) or (strict == bstrict and g > bg):
+                best = fc
+                bstrict = strict
+                bg = g
+                bl0, bl1, bl2 = l0, l1, l2
+                bn0, bn1, bn2 = n0, n1, n2
+        if best < 0:
+            continue
+        s = -ka[i] * bg  # > 0: the force on the node along the triangle's normal
+        f0 = s * bn0
+        f1 = s * bn1
+        f2 = s * bn2
+        f[0, n] += f0
+        f[1, n] += f1
+        f[2, n] += f2
+        p0 = faces[best, 0]
+        p1 = faces[best, 1]
+        p2 = faces[best, 2]
+        f[0, p0] -= bl0 * f0
+        f[1, p0] -= bl0 * f1
+        f[2, p0] -= bl0 * f2
+        f[0, p1] -= bl1 * f0
+        f[1, p1] -= bl1 * f1
+        f[2, p1] -= bl1 * f2
+        f[0, p2] -= bl2 * f0
+        f[1, p2] -= bl2 * f1
+        f[2, p2] -= bl2 * f2
+        energy += 0.5 * ka[i] * bg * bg
+        active += 1
+        if -bg > deepest:
+            deepest = -bg
+    return energy, active, deepest

@@ -1,0 +1,228 @@
+"""General contact among free surfaces ([contact], gdem_fracture/contact.py).
+
+Two aluminium blocks (3 x 3 x 3 cells of 10 mm, 162 tets each) in one mesh, 0.1 mm apart along z,
+the upper one shifted sideways by a fraction of a cell (its nodes land inside the lower block's
+triangles), given opposite velocities with initial velocities: they collide and rebound, in the
+continuum and the particle modes. Without [contact] they pass through each other.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import gdem_fracture as gf
+from gdem_fracture.errors import InputError
+from gdem_fracture.kernels import contact as kc
+from gdem_fracture.mesh.box import structured_box
+
+A, N, GAP, OFFSET = 0.03, 3, 1.0e-4, (0.0031, 0.0022)
+ALU = gf.Material(density=2789.0, young_modulus=72.8e9, poisson_ratio=0.0)
+BOND = gf.Bond("linear_elastic", {"stiffness": {"multiple_of_E": 100.0, "per_length": 0.01}})
+LOWER = gf.Box((-1.0, -1.0, -1.0), (1.0, 1.0, A + GAP / 2))
+UPPER = gf.Box((-1.0, -1.0, A + GAP / 2), (1.0, 1.0, 1.0))
+
+
+def two_blocks(offset=OFFSET):
+    m1 = structured_box((N, N, N), (A, A, A), (0.0, 0.0, 0.0))
+    m2 = structured_box((N, N, N), (A, A, A), (offset[0], offset[1], A + GAP))
+    return np.vstack([m1.points, m2.points]), np.vstack([m1.tets, m2.tets + m1.points.shape[0]])
+
+
+class LowerMomentum(gf.SeriesRecorder):
+    """z momentum of the lower block (N s)."""
+    name, units = "lower_momentum", "N s"
+
+    def prepare(self, system):
+        self.m = system.mass * (system.reference[2] < A + GAP / 2)
+        return ()
+
+    def sample(self, integ):
+        return np.array(float(np.sum(self.m * integ.state.v[2])))
+
+
+def collide(kind, contact=gf.Contact(), v_lower=5.0, v_upper=-5.0, end=4.0e-5, dt=None, offset=OFFSET):
+    sim = gf.Simulation(
+        mesh=two_blocks(offset), material=ALU, model=gf.Model(kind=kind), bond=BOND if kind == "particles" else None,
+        time=gf.Time(end=end, output_interval=2.0e-6, dt=dt), contact=contact,
+        initial=[gf.InitialVelocity((0.0, 0.0, v_lower), nodes=LOWER),
+                 gf.InitialVelocity((0.0, 0.0, v_upper), nodes=UPPER)])
+    sim.recorders = [LowerMomentum()]
+    return sim.run(progress=False)
+
+
+@pytest.mark.parametrize("kind", ["continuum", "particles"])
+def test_two_blocks_collide_and_rebound(kind):
+    res = collide(kind)
+    s, series = res.summary, res.series
+    ke0 = series["kinetic"][0]
+    mass_v = 2789.0 * A ** 3 * 5.0  # one block's momentum (N s)
+    # the total momentum stays zero to round-off; the lower block's is reversed (rebound)
+    assert np.abs(series["momentum"]).max() < 1e-12 * mass_v
+    p = series["lower_momentum"]
+    assert p[0] == pytest.approx(mass_v, rel=1e-12)
+    restitution = -p[-1] / p[0]
+    assert restitution > 0.9, restitution  # seen: 0.933 continuum, 0.934 particles (the rest: vibration)
+    # separated at the end, no energy left in contact; no energy created or lost beyond the step's error
+    assert series["contact"][-1] == 0.0 and s["general_contact"]["active_pairs_last"] == 0
+    assert series["contact"].max() > 0.2 * ke0  # the contact held a good part of the energy at its peak
+    after = series["kinetic"][-1] + series["tet_strain"][-1] + series["bond"][-1]
+    # seen: |after - KE0| 4.2e-3 KE0 continuum, 3.5e-5 KE0 particles (its dt is set by the stiff bonds);
+    # the largest residual 6.6e-3 KE0 and 4.9e-5 KE0
+    tol = 0.015 if kind == "continuum" else 5e-4
+    assert abs(after - ke0) < tol * ke0, (after, ke0)
+    assert np.abs(series["balance_residual"]).max() < tol * ke0
+    assert s["initial_kinetic_J"] == pytest.approx(ke0)
+    names = [st["name"] for st in s["stages"]]
+    assert "general_contact" in names and not s["fused_step"]
+    assert s["general_contact"]["max_penetration_rel"] < 0.01
+
+
+@pytest.mark.parametrize("offset", [OFFSET, (0.0, 0.0)], ids=["shifted", "aligned"])
+def test_energy_error_is_the_steps_discretisation_error(offset):
+    """The continuum collision's residual shrinks as dt^2 (a smaller step, the same scene), also when
+    the blocks' grids match (every node lands on a vertex or an edge of the other block's surface)."""
+    r1 = collide("continuum", dt=2.5e-7, offset=offset)
+    r2 = collide("continuum", dt=1.25e-7, offset=offset)
+    e1 = np.abs(r1.series["balance_residual"]).max()
+    e2 = np.abs(r2.series["balance_residual"]).max()
+    # seen (KE 1.88 J): shifted 1.72e-3 J -> 4.3e-4 J, aligned 2.3e-3 J -> 5.6e-4 J
+    assert e1 > 3.0 * e2 and e1 < 2e-3 * r1.series["kinetic"][0], (e1, e2)
+
+
+@pytest.mark.parametrize("kind", ["continuum", "particles"])
+def test_penetration_at_10_m_per_s_below_one_percent_of_the_tet_size(kind):
+    res = collide(kind, v_lower=10.0, v_upper=0.0, end=3.0e-5, offset=(0.0, 0.0))
+    gc = res.summary["general_contact"]
+    assert gc["penalty_default"] and gc["penalty_multiple_of_E_per_h"] == pytest.approx(0.25)
+    assert 0.0 < gc["max_penetration_rel"] < 0.01, gc  # seen 0.18 % continuum, 0.19 % particles
+
+
+def test_without_contact_the_blocks_pass_through_each_other():
+    res = collide("continuum", contact=None)
+    p = res.series["lower_momentum"]
+    assert res.summary["general_contact"] is None
+    assert np.allclose(p, p[0], rtol=1e-12)  # no force between the blocks, ever
+    assert np.all(res.series["contact"] == 0.0)
+    # by the end the lower block's top has moved 0.2 mm up, through the upper block's bottom
+    with_contact = collide("continuum").series["lower_momentum"]
+    assert with_contact[-1] < 0.0 < p[-1]
+
+
+def _brute(gc, u):
+    return kc.brute_force_pairs(gc._ref, u, gc.snodes, gc.svert, gc.faces, gc.floc, gc.fvert, 2.0 * gc.skin)
+
+
+@pytest.mark.parametrize("kind", ["continuum", "particles"])
+def test_broad_phase_finds_the_brute_force_pairs(kind):
+    rng = np.random.default_rng(7)
+    sim = gf.Simulation(mesh=two_blocks(), material=ALU, model=gf.Model(kind=kind),
+                        bond=BOND if kind == "particles" else None, time=gf.Time(end=1e-6),
+                        contact=gf.Contact(skin=2.0e-3))
+    system = sim.build().system
+    gc = system.general_contact
+    if kind == "particles":  # some bonds deleted: their faces join the free surface
+        ft = system.assembly.face_table
+        b = system.assembly.bonds
+        gone = rng.choice(b.n, b.n // 4, replace=False)
+        for side in (0, 1):
+            ft.coef[b.faces[gone, side], b.tets[gone, side]] = 0.0
+        n_before = gc.faces.shape[0]
+        gc.surface_changed()
+        assert gc.faces.shape[0] == n_before + 2 * gone.size
+    u = rng.normal(0.0, 3.0e-3, (3, system.n_nodes))  # a random deformed configuration, 0.3 h
+    gc._build(u)
+    fast = np.stack([np.repeat(np.arange(gc.snodes.size), np.diff(gc.ptr)), gc.cand], axis=1)
+    brute = _brute(gc, u)
+    assert brute.shape[0] > 100
+    assert np.array_equal(fast, brute)  # the same pairs, in the same (node-major) order
+    assert gc.cell >= 4.0 * gc.skin
+
+
+def test_contact_forces_conserve_momentum_and_match_the_energy_gradient():
+    """On a random penetrating configuration: sum of forces 0, f = -dE/du on the penetrating nodes."""
+    sim = gf.Simulation(mesh=two_blocks(), material=ALU, model=gf.Model(kind="continuum"), time=gf.Time(end=1e-6),
+                        contact=gf.Contact())
+    system = sim.build().system
+    gc = system.general_contact
+    rng = np.random.default_rng(3)
+    u = rng.normal(0.0, 1.0e-6, (3, system.n_nodes))
+    u[2, system.reference[2] > A + GAP / 2] -= GAP + 2.0e-5  # the upper block 20 um into the lower one
+    f = np.zeros_like(u)
+    e = gc.forces(u, f)
+    assert gc.active > 10 and e > 0.0
+    assert np.abs(f.sum(axis=1)).max() < 1e-10 * np.abs(f).max()
+    node = gc.snodes[np.argmax(np.abs(f[2, gc.snodes]))]
+    h = 1e-9
+    for c in range(3):
+        up, dn = u.copy(), u.copy()
+        up[c, node] += h
+        dn[c, node] -= h
+        de = (gc.forces(up, np.zeros_like(u)) - gc.forces(dn, np.zeros_like(u))) / (2 * h)
+        assert f[c, node] == pytest.approx(-de, rel=1e-4, abs=1e-6 * np.abs(f).max())
+
+
+def test_contact_shortens_the_stable_step_by_its_stiffness():
+    from gdem_fracture.stable_dt import stable_time_step
+
+    base = dict(mesh=two_blocks(), material=ALU, model=gf.Model(kind="continuum"), time=gf.Time(end=1e-6))
+    dt0 = stable_time_step(gf.Simulation(**base).build().system).dt_stable
+    dt_soft = stable_time_step(gf.Simulation(**base, contact=gf.Contact()).build().system).dt_stable
+    dt_stiff = stable_time_step(gf.Simulation(**base, contact=gf.Contact(
+        penalty={"multiple_of_E": 20.0, "per_length": 0.012})).build().system).dt_stable
+    assert dt_stiff < dt_soft < dt0
+    assert dt_soft > 0.7 * dt0  # the default penalty costs little of the step
+
+
+@pytest.mark.parametrize("contact, expect", [
+    (gf.Contact(penalty=-1.0), "contact penalty must be a finite number > 0 in N/m^3"),
+    (gf.Contact(skin=0.0), "contact skin must be a finite number > 0 in m"),
+    (gf.Contact(friction=0.3), "friction is not implemented yet"),
+    (gf.Contact(penalty={"multiple_of_E": 1.0}), "contact penalty table must have the keys"),
+    ("yes", "contact must be a gdem_fracture.Contact"),
+])
+def test_bad_contact_from_python_is_one_input_error(contact, expect):
+    with pytest.raises(InputError) as err:
+        gf.Simulation(mesh=two_blocks(), material=ALU, model=gf.Model(kind="continuum"), time=gf.Time(end=1e-6),
+                      contact=contact)
+    assert expect in err.value.one_line() and "\n" not in err.value.one_line()
+
+
+@pytest.mark.parametrize("section, expect", [
+    ({"penalty": -1.0}, "[contact] penalty = -1 N/m^3 is out of range: it must be > 0"),
+    ({"penalty": "stiff"}, "[contact] penalty must be a number in N/m^3"),
+    ({"penalty": {"multiple_of_E": 1.0, "per_lenght": 1e-3}}, "unknown key 'per_lenght'"),
+    ({"skin": -1e-4}, "[contact] skin = -0.0001 m is out of range: it must be > 0"),
+    ({"friction": 0.4}, "[contact] friction = 0.4: friction is not implemented yet"),
+    ({"penalti": 1e15}, "unknown key 'penalti' in [contact]; did you mean 'penalty'?"),
+])
+def test_bad_contact_section_is_one_line(section, expect):
+    import tomllib
+
+    from gdem_fracture.error_catalogue import DEFAULT_SCENARIO
+    from gdem_fracture.scenario.loader import parse_scenario
+
+    doc = tomllib.loads(DEFAULT_SCENARIO.read_text())
+    doc["contact"] = section
+    with pytest.raises(InputError) as err:
+        parse_scenario(doc, DEFAULT_SCENARIO.parent)
+    assert expect in err.value.one_line(), err.value.one_line()
+
+
+def test_contact_section_reads_and_adaptive_is_refused():
+    import tomllib
+
+    from gdem_fracture.error_catalogue import DEFAULT_SCENARIO
+    from gdem_fracture.scenario.loader import parse_scenario
+
+    doc = tomllib.loads(DEFAULT_SCENARIO.read_text())
+    doc["contact"] = {"penalty": {"multiple_of_E": 2.0, "per_length": 1e-3}, "skin": 2e-4}
+    sc = parse_scenario(doc, DEFAULT_SCENARIO.parent)
+    assert sc.contact.penalty == pytest.approx(2.0 * sc.material.young_modulus / 1e-3) and sc.contact.skin == 2e-4
+    doc["contact"] = {}
+    assert parse_scenario(doc, DEFAULT_SCENARIO.parent).contact == gf.Contact()
+    adaptive = DEFAULT_SCENARIO.parent / "petersson_beam_adaptive_coarse.toml"
+    doc = tomllib.loads(adaptive.read_text())
+    doc["contact"] = {}
+    with pytest.raises(InputError) as err:
+        parse_scenario(doc, adaptive.parent)
+    assert "[contact] does not apply to [model] kind = \"adaptive\"" in err.value.one_line()
