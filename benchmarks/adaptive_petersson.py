@@ -5,12 +5,13 @@ and the thesis rod in adaptive mode against the continuum (same step: difference
     python benchmarks/adaptive_petersson.py --quick    # without the particle scenario (~4 min)
 
 Each case is a plain run of a scenario in the same process, one after the other, on one numba
-thread, `output.plots = false`:
+thread, `output.plots = false`, after a short warm-up run of the same scene (the kernels compiled
+or loaded from numba's cache, as on a user's second run):
 
 * particles: scenarios/petersson_beam.toml (bonds on every face, the ligament's weaker);
-* adaptive, band 10 mm: scenarios/petersson_beam_adaptive.toml on the particle scenario's mesh
-  (mass scaling to 1.5 us);
-* adaptive, band 5 mm: scenarios/petersson_beam_adaptive.toml as it is;
+* adaptive: scenarios/petersson_beam_adaptive.toml (extrinsic insertion, the particle scenario's
+  mesh: band 10 mm);
+* adaptive, band 5 mm: the same on a band of 5 mm elements (mass scaling to 1 us);
 * adaptive, interface: scenarios/petersson_beam_adaptive_interface.toml (an intrinsic law on the
   ligament's faces, shared nodes elsewhere).
 
@@ -21,6 +22,7 @@ peak and the ledger's balance error.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import tempfile
 from pathlib import Path
@@ -37,8 +39,8 @@ POINTS = ((0.365e-3, 774.0), (0.607e-3, 598.0))
 
 CASES = {
     "particles": ("petersson_beam.toml", {}),
-    "adaptive, band 10 mm": ("petersson_beam_adaptive.toml", {"mesh.band_size": 0.01, "time.mass_scaling_dt": 1.5e-6}),
-    "adaptive, band 5 mm": ("petersson_beam_adaptive.toml", {}),
+    "adaptive": ("petersson_beam_adaptive.toml", {}),
+    "adaptive, band 5 mm": ("petersson_beam_adaptive.toml", {"mesh.band_size": 0.005, "time.mass_scaling_dt": 1.0e-6}),
     "adaptive, interface": ("petersson_beam_adaptive_interface.toml", {}),
 }
 
@@ -46,8 +48,6 @@ CASES = {
 def rod_cases() -> str:
     """The thesis rod (to 4e-4 s) in continuum and in adaptive mode (a strength never reached), at
     the continuum's step: largest relative difference of the energy series and the wall times."""
-    import dataclasses
-
     rod = gf.Simulation.from_toml(ROOT / "scenarios" / "thesis_rod_longitudinal.toml", {"output.plots": False})
     cont = rod.replace(model=dataclasses.replace(rod.scene.model, kind="continuum"))
     time = dataclasses.replace(rod.scene.time, dt=cont.check()["dt"])
@@ -55,7 +55,7 @@ def rod_cases() -> str:
     adaptive = rod.replace(model=dataclasses.replace(rod.scene.model, kind="adaptive"), bond=bond, time=time)
     cont = cont.replace(time=time)
     walls, runs = {}, {}
-    for name, sim in (("continuum", cont), ("adaptive", adaptive), ("continuum again", cont)):
+    for name, sim in (("warm-up", adaptive), ("continuum", cont), ("adaptive", adaptive), ("continuum again", cont)):
         with tempfile.TemporaryDirectory() as tmp:
             runs[name] = r = sim.run(out=Path(tmp) / "run", progress=False)
             walls[name] = (r.summary["wall_time_s"], r.summary["loop_time_s"], r.summary["n_steps"])
@@ -64,6 +64,7 @@ def rod_cases() -> str:
                for n in ("kinetic", "tet_strain", "external_work"))
     lines = [f"thesis rod, {a.summary['n_tets']} tets, {a.summary['n_steps']} steps at dt = {a.summary['dt']:.4g} s: "
              f"adaptive - continuum, largest relative difference of the energy series {diff:.1e}"]
+    walls.pop("warm-up")
     for name, (w, lp, n) in walls.items():
         lines.append(f"  {name:<16} wall {w:6.2f} s, loop {lp:6.2f} s")
     base = min(walls["continuum"][0], walls["continuum again"][0])
@@ -74,6 +75,9 @@ def rod_cases() -> str:
 def run_case(name: str, work: Path) -> dict:
     scenario, sets = CASES[name]
     sim = gf.Simulation.from_toml(ROOT / "scenarios" / scenario, {"output.plots": False, **sets})
+    with tempfile.TemporaryDirectory() as tmp:  # compile (or load from the cache) the kernels first
+        sim.replace(time=dataclasses.replace(sim.scene.time, end=5 * sim.scene.time.output_interval)).run(
+            out=Path(tmp) / "warm", progress=False)
     res = sim.run(out=work / name.replace(" ", "_").replace(",", ""), progress=False)
     s = res.series
     load = -s["reactions"][:, 0, 1]  # the first velocity set is the load line; its reaction along -y

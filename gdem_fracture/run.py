@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import gdem_fracture
+from gdem_fracture.output.jsonable import jsonable
 from gdem_fracture.errors import InputError, UnstableRunError
 from gdem_fracture.interrupts import RunInterrupted
 from gdem_fracture.plausibility import check_plausible
@@ -358,7 +359,7 @@ class Run:
         summary = crack_summary(out, summary, plots=spec.plots, log=self.log)
         wall = self.elapsed_before + time.perf_counter() - self.t_wall0
         summary["wall_time_s"] = wall
-        (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
         self.log(f"  {self.status}: {integ.state.step} steps in {self.t_loop:.2f} s loop, {wall:.2f} s wall; "
                  f"energy balance error {summary['energy_balance_error']:.2e}")
         for key, val in comparison.errors.items():
@@ -424,18 +425,6 @@ class Run:
 
 
 __all__ = ["Run", "execute", "run_scenario", "choose_time_step", "resolve_gauges", "gauge_values"]
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    return obj
 
 
 class _NoBar:

@@ -144,7 +144,7 @@ def test_the_check_finds_the_faces_normal_to_a_uniaxial_stress_beyond_the_streng
     s._sig[:] = 0.0
     s._sig[2] = stress
     n_over = s._module.check_faces(s._sig, s.topology.pairs, s.face_normal, s.face_axis, s.candidate, s._params,
-                                   s._pfield, s._margin, s._tloc)
+                                   s._pfield, s._margin, s._tloc, s.front, s._tvert, s._von)
     nz = s.face_normal[:, 2]
     np.testing.assert_allclose(s._margin, stress * np.abs(nz) - 2.0e6, rtol=1e-12, atol=1e-6)
     np.testing.assert_allclose(s._tloc[:, 0], stress * nz ** 2, rtol=1e-12, atol=1e-6)
@@ -340,3 +340,91 @@ def test_an_intrinsic_interface_on_a_plane_splits_at_once_and_dissipates_G_c_tim
     G_c = 0.5 * params["sigma_c"] * params["delta_c"]
     assert led.bond_dissipated == pytest.approx(G_c * 0.01 * 0.01, rel=1e-9)
     assert worst < 1e-3
+
+
+def test_the_front_vertex_traction_of_a_uniform_stress_is_the_stress_on_the_plane():
+    """adaptive.front: at a vertex inside the body that a plane of faces splits, the traction the
+    vertex would start from (its force balance over the plane's tributary area) is sigma . n when
+    the stress is uniform (the divergence theorem on each side's fan of tets); the face's current
+    frame at rest is its reference frame (normal out of the owner, first-edge axis)."""
+    from gdem_fracture.adaptive.front import vertex_tractions
+    from gdem_fracture.integrator import ExplicitIntegrator
+
+    mesh = structured_box((3, 3, 4), (0.03, 0.03, 0.04))
+    s = AdaptiveSystem(mesh, CONCRETE, _law(), _params())
+    eps = np.array([[1.0e-4, 2.0e-5, -1.0e-5], [2.0e-5, -3.0e-5, 4.0e-5], [-1.0e-5, 4.0e-5, 5.0e-5]])
+    integ = ExplicitIntegrator(s, [], [], 1.0e-8)
+    integ.state.u[:] = (s.reference.T @ eps.T).T
+    integ.compute_forces()
+    lam, mu = lame(CONCRETE.young_modulus, CONCRETE.poisson_ratio)
+    sigma = lam * np.trace(eps) * np.eye(3) + 2 * mu * eps
+    plane = plane_faces(s, 0.02)
+    s.front[:] = plane
+    vertex_tractions(s.front, s._front_row, s.topology.corners, s.topology.vertices, s.topology.vertex_ptr,
+                     s.topology.vertex_corner, s.node_of, s._f_exp, s._corner_mass, s._front_offset, s._front_side,
+                     s._front_weight, s.reference, integ.state.u, s._tvert, s._von)
+    pts = mesh.points[s.topology.vertices]  # (nf, 3, 3)
+    interior = (pts[..., 0] > 1e-9) & (pts[..., 0] < 0.03 - 1e-9) & (pts[..., 1] > 1e-9) & (pts[..., 1] < 0.03 - 1e-9)
+    from gdem_fracture.adaptive.continuity import face_frames
+
+    co = s.topology.corners
+    n_now, a_now, b_now = face_frames(s.reference, integ.state.u, s.node_of[co[:, 0, :]], s.node_of[co[:, 1, :]])
+    rest = face_frames(s.reference, 0.0 * integ.state.u, s.node_of[co[:, 0, :]], s.node_of[co[:, 1, :]])
+    np.testing.assert_allclose(rest[0], s.face_normal, atol=1e-14)
+    np.testing.assert_allclose(rest[1], s.face_axis, atol=1e-14)
+    checked = 0
+    for b in np.nonzero(plane)[0]:
+        want = sigma @ s.face_normal[b]  # the force per reference area across the plane (small strain)
+        for i in range(3):
+            if interior[b, i]:
+                assert s._von[b, i] == 1
+                tn, t1, t2 = s._tvert[b, i]
+                got = tn * n_now[b] + t1 * a_now[b] + t2 * b_now[b]  # back from the face's current frame
+                np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * np.abs(sigma).max())
+                checked += 1
+    assert checked >= 8
+    assert not s._von[~plane].any()
+
+
+@pytest.mark.parametrize("how", ["one", "two", "plane", "random", "all"])
+def test_a_vertex_of_20_plus_tets_splits_into_its_connected_groups(how):
+    """Pandolfi-Ortiz splitting at a vertex shared by 20+ tets: after cracking 1, 2, a plane's worth,
+    a random half or all of the faces around it, the vertex has as many nodes as the tets around it
+    form groups connected through its uncracked faces (scipy's connected components), each tet
+    corner on its group's node."""
+    mesh = structured_box((2, 2, 2), (0.02, 0.02, 0.02))
+    s = AdaptiveSystem(mesh, CONCRETE, _law(), _params())
+    top = s.topology
+    valence = np.diff(top.vertex_ptr)
+    v = int(np.argmax(valence))
+    assert valence[v] >= 20
+    around = np.nonzero((top.vertices == v).any(axis=1))[0]  # interior faces containing v
+    rng = np.random.default_rng(7)
+    if how == "one":
+        cut = around[:1]
+    elif how == "two":
+        cut = around[[0, len(around) // 2]]
+    elif how == "plane":
+        cut = around[np.abs(np.abs(s.face_normal[around, 2]) - 1) < 1e-12]
+        cut = cut[np.abs(s.face_centroid[cut, 2] - mesh.points[v, 2]) < 1e-12]
+    elif how == "random":
+        cut = around[rng.random(around.size) < 0.5]
+    else:
+        cut = around
+    s._insert(cut, time=None)
+    s._split(cut)
+    corners = top.vertex_corner[top.vertex_ptr[v]:top.vertex_ptr[v + 1]]
+    tets = corners % s.n_tets
+    index = {t: k for k, t in enumerate(tets)}
+    keep = [b for b in around if not s.cracked[b]]
+    rows = [index[top.pairs[b, 0]] for b in keep]
+    cols = [index[top.pairs[b, 1]] for b in keep]
+    graph = sp.coo_matrix((np.ones(len(keep)), (rows, cols)), shape=(tets.size, tets.size))
+    n_groups, label = connected_components(graph, directed=False)
+    nodes = s.node_of[corners]
+    assert np.unique(nodes).size == n_groups
+    # the same group <=> the same node
+    assert np.array_equal(label[:, None] == label[None, :], nodes[:, None] == nodes[None, :])
+    expected = {"one": 1, "all": tets.size, "plane": 2}
+    if how in expected:
+        assert n_groups == expected[how]

@@ -7,5 +7,5 @@ cohesive cracks when they reach their strength, and whose vertices split where t
   Ortiz 2002).
 
 The kernels are in :mod:`gdem_fracture.kernels.cohesive_faces`; the extrinsic laws in
-``constitutive/`` (``camacho_ortiz``, ``exponential_extrinsic``). docs/method.md, "Adaptive mode".
+``constitutive/`` (``camacho_ortiz``, ``exponential_extrinsic``). docs/adaptive-fracture.md.
 """

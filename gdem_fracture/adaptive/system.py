@@ -3,10 +3,12 @@
 ``model.kind = "adaptive"``. The mesh runs as the continuum does (shared nodes: the FEM's dofs
 and stable step, no bond compliance); every interior face is a potential crack. After each
 step's forces, the candidate faces' tractions (mean stress of the two tets, see
-``kernels.cohesive_faces``) are checked against the extrinsic law's strength; a face at or past
-it is *inserted*: it gets the law (starting from the traction it carried, zero opening) and its
-vertices are split where the faces around them no longer connect the tets
-(``adaptive.topology``). A split copies the node's displacement and velocity to the new node and
+``kernels.cohesive_faces``; at the crack front also the traction of the front vertex,
+``adaptive.front``) are checked against the extrinsic law's strength; a face at or past it is
+*inserted*: it gets the law and its vertices are split where the faces around them no longer
+connect the tets (``adaptive.topology``); each node pair starts acting at its split, from the
+traction that keeps the forces continuous (``adaptive.continuity``). An intrinsic law instead
+sits on pre-designated faces (``bonded``) from the start. A split copies the node's displacement and velocity to the new node and
 divides its lumped mass by the tets on each side, so mass and momentum are conserved (to
 round-off) and no energy appears: the kinetic energy is unchanged, the tets' strain is
 unchanged, and the new faces hold no energy at zero opening.
@@ -20,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from gdem_fracture.adaptive.continuity import balancing_tractions, face_frames, separated_pairs
+from gdem_fracture.adaptive.front import front_tables, vertex_tractions
 from gdem_fracture.adaptive.topology import face_topology, split_vertices
 from gdem_fracture.kernels import continuum as ck
 from gdem_fracture.kernels.cohesive_faces import face_kernel_module, scatter_face_forces
@@ -111,6 +114,16 @@ class AdaptiveSystem:
         self.candidate = (np.zeros(nf, dtype=np.uint8) if not self.extrinsic else np.ones(nf, dtype=np.uint8)
                           if insertable is None else np.asarray(insertable, np.uint8).copy())
         self.cracked = np.zeros(nf, dtype=np.uint8)
+        # the crack front's vertex check (adaptive.front): tables of the candidate faces
+        cand = np.nonzero(self.candidate)[0]
+        self._front_row = np.full(nf, -1, dtype=np.int64)
+        self._front_row[cand] = np.arange(cand.size)
+        (self._front_offset, self._front_side, self._front_weight, self._vface_ptr,
+         self._vface) = front_tables(top, mesh, cand)
+        self.front = np.zeros(nf, dtype=np.uint8)
+        self._any_front = False
+        self._tvert = np.zeros((nf, 3, 3))
+        self._von = np.zeros((nf, 3), dtype=np.uint8)
         self.live = np.zeros(0, dtype=np.int64)  # inserted faces, in insertion order
         self._margin = np.zeros(nf)
         self._tloc = np.zeros((nf, 3))
@@ -220,9 +233,16 @@ class AdaptiveSystem:
         self._calls += 1
         if not self.extrinsic or self._calls % self.check_interval:
             return []
-        # the tets' stresses of this step's forces (element_forces wrote them)
+        # the tets' stresses of this step's forces (element_forces wrote them); at the front, the
+        # vertex tractions of this step's element forces
+        if self._any_front:
+            vertex_tractions(self.front, self._front_row, self.topology.corners, self.topology.vertices,
+                             self.topology.vertex_ptr, self.topology.vertex_corner, self.node_of, self._f_exp,
+                             self._corner_mass, self._front_offset, self._front_side, self._front_weight,
+                             self.reference, u, self._tvert, self._von)
         n_over = self._module.check_faces(self._sig, self.topology.pairs, self.face_normal, self.face_axis,
-                                          self.candidate, self._params, self._pfield, self._margin, self._tloc)
+                                          self.candidate, self._params, self._pfield, self._margin, self._tloc,
+                                          self.front, self._tvert, self._von)
         if n_over == 0:
             return []
         idx = np.nonzero(self._margin >= 0.0)[0]
@@ -252,6 +272,7 @@ class AdaptiveSystem:
         """Faces ``idx`` get the law: insertion state = their local traction now; no longer candidates."""
         self.candidate[idx] = 0
         self.cracked[idx] = 1
+        self._mark_front(idx)
         for j, s in enumerate(self._ins_index):
             self.state_old[s, :, idx] = self._tloc[idx, j][:, None]
             self.state_new[s, :, idx] = self._tloc[idx, j][:, None]
@@ -274,6 +295,15 @@ class AdaptiveSystem:
             (float(time), int(idx[k]), *map(float, c[k]), int(pr[k, 0]), int(pr[k, 1]), float(tl[k, 0]),
              float(ts[k]), float(mix[k]), float(self._margin[idx[k]] + strength[k]), float(strength[k]))
             for k in range(idx.size))
+
+    def _mark_front(self, idx):
+        """The candidate faces that share a vertex with faces ``idx`` become front faces."""
+        v = np.unique(self.topology.vertices[idx].ravel())
+        lo, hi = self._vface_ptr[v], self._vface_ptr[v + 1]
+        near = self._vface[np.concatenate([np.arange(a, b) for a, b in zip(lo, hi)])] if v.size else v
+        self.front[near] = 1
+        self.front &= self.candidate
+        self._any_front = bool(self.front.any())
 
     def _split(self, idx, u=None):
         """Split the vertices of faces ``idx`` where their tets no longer connect; with ``u`` (a
@@ -400,6 +430,8 @@ class AdaptiveSystem:
         self.node_of[...] = data["node_of"]
         self.candidate[...] = data["candidate"]
         self.cracked[...] = data["cracked"]
+        self.front[...] = 0
+        self._mark_front(np.nonzero(self.cracked)[0])
         self.live = np.asarray(data["live"], dtype=np.int64)
         self.mass = np.asarray(data["mass"], dtype=np.float64)
         self.reference = np.ascontiguousarray(data["reference"])

@@ -75,6 +75,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from gdem_fracture.output.jsonable import jsonable
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 from scipy.spatial import cKDTree
@@ -473,12 +475,12 @@ def report(run_dir, *, plane=None, notch_direction="auto", fit_length=None, link
             block["figures_error"] = f"{type(exc).__name__}: {exc}"
     block["figures"] = [Path(p).name for p in figs]
     full = dict(block, series=[_series_json(c) for c in series["cracks"]])
-    (run_dir / REPORT_NAME).write_text(json.dumps(_jsonable(full), indent=1) + "\n")
+    (run_dir / REPORT_NAME).write_text(json.dumps(jsonable(full), indent=1) + "\n")
     if merge_summary and (run_dir / "summary.json").exists():
         summ = json.loads((run_dir / "summary.json").read_text())
-        summ["fracture"] = dict(summ.get("fracture") or {}, crack_analytics=_jsonable(block))
+        summ["fracture"] = dict(summ.get("fracture") or {}, crack_analytics=jsonable(block))
         (run_dir / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
-    return _jsonable(block)
+    return jsonable(block)
 
 
 def _series_json(c: dict) -> dict:
@@ -518,20 +520,6 @@ def describe(block: dict) -> list[str]:
     return [f"cracks: {n} from {block['n_failed_faces']} failed faces ({block['source']}); angle(s) "
             f"{angles or 'n/a'} deg {block['crack_angle_measured']}; {speed}; "
             f"{block['n_branching_events']} branching event(s)"]
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def _vector(text: str):

@@ -47,9 +47,11 @@ class _FaceGen(_Gen):
         eff_args = ", ".join(["tn", "t1", "t2"] + [f"lp{j}" for j in range(self.np)])
         strength = [p.name for p in law.parameters].index(law.strength)
         L = ["@nb.njit(parallel=True, cache=True, error_model='numpy')",
-             "def check_faces(sig, pairs, normal, axis, candidate, params, pfield, margin, tloc):",
+             "def check_faces(sig, pairs, normal, axis, candidate, params, pfield, margin, tloc, front, tvert, von):",
              '    """margin[b] = effective traction - strength of each candidate face (else -1), tloc[b]',
-             '    its local traction (tn, ts1, ts2); returns how many faces are at or past their strength."""']
+             '    its local traction (tn, ts1, ts2): of the mean stress of its tets, or, on a front face',
+             '    (front[b]), of the largest of its vertex tractions tvert[b, i] where von[b, i]',
+             '    (adaptive.front); returns how many faces are at or past their strength."""']
         body = self.param_unpack_scalar()
         body += ["n_over = 0", "for b in nb.prange(candidate.shape[0]):", "    if candidate[b] == 0:",
                  "        margin[b] = -1.0", "        continue"]
@@ -69,6 +71,13 @@ class _FaceGen(_Gen):
             "t1 = tx * ax + ty * ay + tz * az",
             "t2 = tx * bx + ty * by + tz * bz",
             f"m = effective_traction({eff_args}) - lp{strength}",
+            "if front[b] != 0:",
+            "    for i in range(3):",
+            "        if von[b, i] != 0:",
+            "            vn = tvert[b, i, 0]; v1 = tvert[b, i, 1]; v2 = tvert[b, i, 2]",
+            f"            mv = effective_traction({eff_args.replace('tn, t1, t2', 'vn, v1, v2')}) - lp{strength}",
+            "            if mv > m:",
+            "                m = mv; tn = vn; t1 = v1; t2 = v2",
             "margin[b] = m",
             "tloc[b, 0] = tn; tloc[b, 1] = t1; tloc[b, 2] = t2",
             "if m >= 0.0:",

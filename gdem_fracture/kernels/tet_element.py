@@ -125,10 +125,10 @@ def tet_kernel(u0x, u0y, u0z, u1x, u1y, u1z, u2x, u2y, u2z, u3x, u3y, u3z,
 def element_block(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
                   fx0, fy0, fz0, fx1, fy1, fz1, fx2, fy2, fz2, fx3, fy3, fz3,
                   g0, g1, g2, g3, g4, g5, g6, g7, g8, volume, lam, mu, corotational, energy, want_energy,
-                  sig, want_stress, lo):
+                  s0, s1, s2, s3, s4, s5, want_stress):
     """One contiguous block of tets: 1-D arrays per node slot and component, one loop that
     LLVM vectorises (no exceptions: error_model numpy; no aliasing within an array). With
-    ``want_stress`` the block's stresses go to sig[:, lo + t]."""
+    ``want_stress`` the block's stresses go to s0..s5 (xx, yy, zz, yz, xz, xy)."""
     for t in range(volume.shape[0]):
         r = tet_kernel(ux0[t], uy0[t], uz0[t], ux1[t], uy1[t], uz1[t], ux2[t], uy2[t], uz2[t],
                        ux3[t], uy3[t], uz3[t], g0[t], g1[t], g2[t], g3[t], g4[t], g5[t], g6[t], g7[t], g8[t],
@@ -140,8 +140,7 @@ def element_block(ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, ux3, uy3, uz3,
         if want_energy:
             energy[t] = r[12]
         if want_stress:
-            sig[0, lo + t] = r[13]; sig[1, lo + t] = r[14]; sig[2, lo + t] = r[15]
-            sig[3, lo + t] = r[16]; sig[4, lo + t] = r[17]; sig[5, lo + t] = r[18]
+            s0[t] = r[13]; s1[t] = r[14]; s2[t] = r[15]; s3[t] = r[16]; s4[t] = r[17]; s5[t] = r[18]
 
 
 BLOCK = 2048  # tets per block: the working set of a block stays in L2
@@ -175,7 +174,9 @@ def element_forces(u, f, grad, volume, lam, mu, corotational, energy, stress):
                       F[1, 3, lo:hi], F[2, 3, lo:hi],
                       grad[0, lo:hi], grad[1, lo:hi], grad[2, lo:hi], grad[3, lo:hi], grad[4, lo:hi],
                       grad[5, lo:hi], grad[6, lo:hi], grad[7, lo:hi], grad[8, lo:hi],
-                      volume[lo:hi], lam, mu, corotational, e, want, stress, want_stress, lo)
+                      volume[lo:hi], lam, mu, corotational, e, want,
+                      stress[0, lo:hi], stress[1, lo:hi], stress[2, lo:hi], stress[3, lo:hi], stress[4, lo:hi],
+                      stress[5, lo:hi], want_stress)
 
 
 NO_STRESS = np.zeros((6, 0))  # element_forces' stress argument when no stress is wanted

@@ -40,6 +40,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from gdem_fracture.output.jsonable import jsonable
 from gdem_fracture.reference.cohesive_beam import REFERENCE_MESH, cohesive_reference, reference_mesh, softening_of
 from gdem_fracture.reference.fracture import (
     CHI_KANNINEN,
@@ -664,20 +665,6 @@ def describe(res: dict) -> list[str]:
 
 def _pct(x) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{x:+.1%}"
-
-
-def jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def main(argv=None) -> int:
