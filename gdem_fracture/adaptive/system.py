@@ -250,23 +250,10 @@ class AdaptiveSystem:
         self._f_internal = np.zeros((3, self.n_nodes))
         self._internal(u, self._f_internal, self._no_energy, commit=False)
         self._insert(idx, time)
-        self.insertion_energy += self._energy_at_insertion(u, idx)
+        # what the new faces hold at zero opening: t_start^2 / 2K per area for an extrinsic law
+        self.insertion_energy += self._face_energy(u, idx)
         self._split(idx, u)
         return []
-
-    def _energy_at_insertion(self, u, idx) -> float:
-        """The recoverable energy (J) faces ``idx`` hold right after insertion, at zero opening: 0 for
-        a law that starts from zero energy; t_start^2 / 2K per unit area for the extrinsic laws of
-        ``constitutive.extrinsic`` (their unloading stiffness is bounded by K)."""
-        if self.law.energy is None:
-            return 0.0
-        fq = np.zeros((idx.size, 9))
-        eb = np.zeros((idx.size, 2))
-        scratch = self.state_new.copy()
-        self._module.cohesive_forces(self.reference, u, self.node_of, self.topology.corners, self.face_area,
-                                     idx.astype(np.int64), self._params, self._pfield, self.state_old, scratch, fq,
-                                     eb, True)
-        return float(eb[:, 0].sum())
 
     def _insert(self, idx, time):
         """Faces ``idx`` get the law: insertion state = their local traction now; no longer candidates."""
