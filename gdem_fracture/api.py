@@ -233,7 +233,10 @@ class Simulation:
         else:
             law = bond.law_object()
             intrinsic_on_faces = model.kind == "adaptive" and not law.extrinsic and bond.bonded is not None
-            if law.extrinsic != (model.kind == "adaptive") and not intrinsic_on_faces:
+            # an intrinsic law with no damage never fails: in adaptive mode no face becomes a bond
+            never_fails = model.kind == "adaptive" and not law.extrinsic and not law.damage_state \
+                and bond.bonded is None
+            if law.extrinsic != (model.kind == "adaptive") and not intrinsic_on_faces and not never_fails:
                 raise InputError(f"bond law '{law.name}' is {'' if law.extrinsic else 'not '}extrinsic: it needs "
                                  f"Model(kind={'adaptive' if law.extrinsic else 'particles'!r}), not {model.kind!r}",
                                  "extrinsic laws (camacho_ortiz, exponential_extrinsic) go with the adaptive mode, "

@@ -99,6 +99,7 @@ def restore(integ, data: dict) -> None:
     if data["u"].shape != s.u.shape:  # an adaptive system whose nodes split before the checkpoint
         s.u, s.v, s.f = (np.ascontiguousarray(data[k], dtype=np.float64) for k in ("u", "v", "f"))
         integ.inv_m = 1.0 / integ.system.mass
+        integ.counted_mass = integ.system.mass
     else:
         s.u[...] = data["u"]
         s.v[...] = data["v"]

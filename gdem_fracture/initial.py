@@ -143,13 +143,13 @@ def apply_initial(integ, resolved: ResolvedInitial | None, log=None) -> float:
         return 0.0
     from gdem_fracture.kernels.verlet import kinetic_energy_momentum
 
-    s, system = integ.state, integ.system
+    s = integ.state
     free = np.ones(s.v.shape, dtype=bool)
     for bc in integ.velocities:
         free[np.ix_(bc.components, bc.nodes)] = False
-    ke0 = kinetic_energy_momentum(s.v, system.mass)[0]
+    ke0 = kinetic_energy_momentum(s.v, integ.counted_mass)[0]
     s.v[free] = resolved.velocity[free]  # in place: s.v may be a view of the fused step's storage
-    ke1, px, py, pz = kinetic_energy_momentum(s.v, system.mass)
+    ke1, px, py, pz = kinetic_energy_momentum(s.v, integ.counted_mass)
     integ.ledger.initial_kinetic += ke1 - ke0
     if integ.damping > 0.0 or getattr(integ, "_damper", None) is not None:
         # the damping forces at t = 0 depend on v: the first step's force, re-evaluated (no work booked)

@@ -99,6 +99,9 @@ class ExplicitIntegrator:
         self.energy_tolerance = energy_tolerance
         n = system.n_nodes
         self.inv_m = 1.0 / system.mass
+        # the masses the mass damping and the ledger's kinetic energy count: every node's; a rank of
+        # a distributed run (gdem_fracture.parallel) zeroes its ghost nodes' (counted by their owner)
+        self.counted_mass = system.mass
         self._contact = getattr(system, "general_contact", None)  # [contact] (gdem_fracture.contact)
         self._fused = None
         from gdem_fracture.stages import fusable, step_stages
@@ -166,7 +169,7 @@ class ExplicitIntegrator:
             add_nodal_load(s.f, tr.nodes, tr.unit_force, a)
             self._amp[k] = a
         if self.damping > 0.0:  # -alpha m v at the half-step velocity; its work over the step
-            w = self.damping * add_mass_damping(s.f, s.v, self.system.mass, self.damping) * self.dt
+            w = self.damping * add_mass_damping(s.f, s.v, self.counted_mass, self.damping) * self.dt
             if book_damping:
                 self.ledger.damping += w
                 self.ledger.damping_mass += w
@@ -292,6 +295,7 @@ class ExplicitIntegrator:
         s.f = np.ascontiguousarray(np.concatenate([s.f, np.zeros((3, parent.size))], axis=1))
         sy.new_parent = np.zeros(0, dtype=np.int64)
         self.inv_m = 1.0 / sy.mass
+        self.counted_mass = sy.mass
         if resync_forces:
             sy.resync_forces(s.u, s.f)
 
@@ -315,7 +319,7 @@ class ExplicitIntegrator:
         Strain and bond energies are those of the last step taken with ``with_energy``.
         """
         s, led = self.state, self.ledger
-        ke, px, py, pz = kinetic_energy_momentum(s.v, self.system.mass)
+        ke, px, py, pz = kinetic_energy_momentum(s.v, self.counted_mass)
         led.kinetic = ke
         led.momentum = np.array([px, py, pz])
         terms = (led.kinetic, led.tet_strain, led.bond, led.dissipated, led.released, led.contact, led.damping,

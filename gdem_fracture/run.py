@@ -114,7 +114,14 @@ def execute(scenario: Scenario, out, *, mesh=None, checkpoint: dict | None = Non
     """
     from gdem_fracture.interrupts import InterruptGuard
     from gdem_fracture.output.run_folder import claim
+    from gdem_fracture.parallel.run import world_size
 
+    if world_size() > 1:  # started by mpiexec -n N: the same run on N ranks (gdem_fracture.parallel)
+        from gdem_fracture.parallel.run import execute_distributed
+
+        return execute_distributed(scenario, out, checkpoint=checkpoint, mesh=mesh, progress=progress, log=log,
+                                   stop_after_outputs=stop_after_outputs, overwrite=overwrite, recorders=recorders,
+                                   force=force)
     out = prepare_output_dir(out)
     with claim(out, overwrite=overwrite, resume=checkpoint is not None), \
             InterruptGuard(fix=resume_fix(out), notify=log or None, raise_at_once=False) as guard:
@@ -233,6 +240,9 @@ class Run:
         q = self.model.quality
         self.log(f"{sc.name}: {system.n_tets} tets, {system.n_bonds} bonds, {system.kind} mode; "
                  f"mesh quality min {q['min']:.3f} (tet {q['worst_tet']}), mean {q['mean']:.3f}")
+        if getattr(system, "never_fails", False):
+            self.log(f"  bond law '{system.law.name}' never fails: in adaptive mode no face becomes a bond, the mesh "
+                     "stays continuous (the continuum's nodes and step)")
         self.log(f"  {StableStep(**self.stable_info).describe()}; dt = {self.dt:.4g} s "
                  f"(safety factor {self.dt / self.stable_info['dt_stable']:.3f})")
         self.results = ResultsFile(self.out / "results.h5", sc, system, self.sections.positions, spec.section_axis,

@@ -152,6 +152,9 @@ class ParticleSystem:
                 self._crit_params = np.zeros(0)
         self._n_failed = 0
         self._checked_u = None  # the u array the fused kernel last checked (None: no fresh check)
+        # (T,) bool of the tets whose energies are counted (None: all; a rank of a distributed run
+        # counts its own tets, gdem_fracture.parallel)
+        self.counted_tets = None
 
     def _fixed_slot_table(self):
         """Partners in each tet's own FACE_NODES order (the fast kernel's layout): (12, T), (4, T)."""
@@ -197,7 +200,7 @@ class ParticleSystem:
         if self.state_old.shape[0]:
             self.state_old, self.state_new = self.state_new, self.state_old
         if with_energy:
-            e = energy.sum(axis=1)
+            e = energy.sum(axis=1) if self.counted_tets is None else energy[:, self.counted_tets].sum(axis=1)
             return Energies(float(e[0]), float(e[1]), float(e[2]), float(e[3]))
         return None
 
@@ -308,6 +311,9 @@ class ContinuumSystem:
         self._bsr = None
         self._n_exp = n_exp
         self._u_exp = self._f_exp = None  # the element path's exploded copies, made when first used
+        # what the energies count (None: everything); a rank of a distributed run counts its own
+        # tets (the element path) or its own nodes (the small-strain product), gdem_fracture.parallel
+        self.counted_tets = self.counted_nodes = None
         if not self.corotational:
             # small strain: f = -K u with the assembled stiffness in 3x3 node blocks (our own
             # compiled product; no exploded copies, no gather or scatter)
@@ -319,7 +325,12 @@ class ContinuumSystem:
     def forces(self, u: np.ndarray, f: np.ndarray, with_energy: bool = False) -> Energies | None:
         if self._bsr is not None and not self.corotational:
             ck.bsr_forces(*self._bsr, u, f)
-            return Energies(tet_strain=float(ck.half_dot(u, f))) if with_energy else None
+            if not with_energy:
+                return None
+            if self.counted_nodes is not None:  # -1/2 u.f over the counted nodes: their share of 1/2 u.K.u
+                m = self.counted_nodes
+                return Energies(tet_strain=float(-0.5 * np.sum(u[:, m] * f[:, m])))
+            return Energies(tet_strain=float(ck.half_dot(u, f)))
         if self._u_exp is None:
             self._u_exp = np.zeros((3, self._n_exp))
             self._f_exp = np.zeros((3, self._n_exp))
@@ -328,7 +339,9 @@ class ContinuumSystem:
         energy = self._energy if with_energy else self._no_energy
         element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational, energy, NO_STRESS)
         ck.scatter_sum(self._f_exp, self.indptr, self.members, f)
-        return Energies(tet_strain=float(energy.sum())) if with_energy else None
+        if not with_energy:
+            return None
+        return Energies(tet_strain=float(energy.sum() if self.counted_tets is None else energy[self.counted_tets].sum()))
 
     def fail_bonds(self, u, time) -> list[tuple]:
         return []

@@ -133,10 +133,12 @@ def test_bonded_faces_are_refused_in_particle_mode_and_with_an_extrinsic_law(tmp
         load_scenario(tmp_path / "e.toml")
 
 
-def test_the_rod_in_adaptive_mode_with_no_face_at_its_strength_is_the_continuum(tmp_path):
-    """The thesis rod (its pulse never reaches the extrinsic law's strength) in adaptive mode, at
-    the continuum's step: every series equals the continuum run's to round-off (no face is
-    inserted, the shared-node mesh is the continuum's)."""
+@pytest.mark.parametrize("extrinsic", [True, False], ids=["camacho_ortiz", "its_own_linear_elastic_law"])
+def test_the_rod_in_adaptive_mode_with_no_face_at_its_strength_is_the_continuum(tmp_path, extrinsic):
+    """The thesis rod (its pulse never reaches the extrinsic law's strength; or its own linear
+    elastic law, which never fails: `--set model.kind=adaptive`) in adaptive mode, at the
+    continuum's step: every series equals the continuum run's to round-off (no face is inserted,
+    the shared-node mesh is the continuum's)."""
     import dataclasses
 
     import gdem_fracture as gf
@@ -147,9 +149,15 @@ def test_the_rod_in_adaptive_mode_with_no_face_at_its_strength_is_the_continuum(
     dt = cont.check()["dt"]
     time = dataclasses.replace(rod.scene.time, dt=dt)
     a = cont.replace(time=time).run(out=tmp_path / "continuum", progress=False)
-    adaptive = rod.replace(model=dataclasses.replace(rod.scene.model, kind="adaptive"),
-                           bond=gf.Bond("camacho_ortiz", {"sigma_c": 1.0e9, "G_c": 1.0e6, "beta": 1.0, "penalty": 1.0e13}),
-                           time=time)
+    if extrinsic:
+        adaptive = rod.replace(model=dataclasses.replace(rod.scene.model, kind="adaptive"),
+                               bond=gf.Bond("camacho_ortiz", {"sigma_c": 1.0e9, "G_c": 1.0e6, "beta": 1.0,
+                                                              "penalty": 1.0e13}), time=time)
+    else:
+        adaptive = gf.Simulation.from_toml(ROOT / "scenarios" / "thesis_rod_longitudinal.toml",
+                                           {"time.end": 1.0e-4, "output.plots": False, "model.kind": "adaptive",
+                                            "output.field_interval": 5.0e-5, "time.dt": dt})
+        assert adaptive.build().system.never_fails
     b = adaptive.run(out=tmp_path / "adaptive", progress=False)
     assert b.summary["mode"] == "adaptive" and b.summary["adaptive"]["inserted_faces"] == 0
     assert b.summary["dt"] == a.summary["dt"] and b.summary["n_steps"] == a.summary["n_steps"]

@@ -51,8 +51,10 @@ class AdaptiveSystem:
         damaged, so they meet only in the law's contact). ``insertable`` (n_faces,) bool: where
         insertion may happen (default everywhere). ``check_interval``: check every n-th step."""
         self.extrinsic = bool(getattr(law, "extrinsic", False))
-        if not self.extrinsic and (bonded is None or not np.any(bonded)):
+        if not self.extrinsic and (bonded is None or not np.any(bonded)) and law.damage_state:
             raise ValueError(f"law '{law.name}' is not extrinsic: it needs the faces it bonds (bonded)")
+        # an intrinsic law that never fails (no damage) on no face: nothing is ever inserted
+        self.never_fails = not self.extrinsic and (bonded is None or not np.any(bonded))
         elastic_body(self, mesh, material, corotational)
         self.law = law
         self.law_parameters = dict(law_parameters)

@@ -22,6 +22,31 @@ References, always for the scene's own geometry:
 * DCB: corrected beam theory (``reference.fracture``) for the scene's arms, crack and material,
   with the G_c of the interface bonds.
 
+Adaptive runs (``model.kind = "adaptive"``: shared nodes, cohesive faces inserted at their
+strength, :mod:`gdem_fracture.adaptive`) get the same report, with the same keys where they mean
+the same: the load-deflection errors (Petersson's points, the implicit same-law reference with
+the law of the ligament faces; DCB: the corrected-beam-theory peak, the propagation exponent),
+the energy checks, the figures. What the particle report takes from the bonds comes from the
+cohesive faces instead (their law state per face and node pair, from the last checkpoint):
+
+* the crack path law (:func:`crack_path_law_faces`): the law of the faces of the path group;
+  ``crack_path`` counts faces (``faces_on_path``, ``insertable_faces_on_path``, ...) instead of
+  bonds;
+* the crack's start, length and front (``crack_*``, the DCB's ``front``) from the insertion log
+  instead of the deletion log (``crack_log``): an inserted face has reached its strength, so the
+  crack is the cohesive crack, process zone included, where a deleted bond had separated; the
+  separated crack is ``separated_crack_length_final_m``;
+* instead of the deleted-bond energy (``n_deleted``, ``deleted_*``): :func:`_face_energy`, the
+  energy the separated node pairs dissipated against G_c x their area (``separated_energy_ratio``)
+  and what all cohesive pairs dissipated (``cohesive_*``, ``faces_dissipated_over_ledger``);
+  ``deleted_interface_fraction`` (DCB) becomes ``inserted_interface_fraction``;
+* the process zone (``ligament_profile`` and the keys of :func:`_process_zone`) from the faces
+  of the ligament group (:func:`_face_process_zone`);
+* ``damage.png`` (the body on the tet corners, coloured by the damage of the cohesive faces, the
+  separated ones in gold) and ``crack_faces.png`` (the crack plane face-on, the faces coloured by
+  the law's damage variable): :func:`fracture_plots.render_adaptive_damage_png`,
+  :func:`fracture_plots.render_crack_faces_png`.
+
 The report reads what it needs from the run folder (``summary.json``, ``results.h5``, the last
 ``checkpoint.h5`` and field snapshot). It needs a velocity load named ``load`` and a gauge named
 ``deflection`` (notched beam; a gauge ``cmod`` is used if present), or loads ``load_top`` and a
@@ -82,12 +107,23 @@ def read_run(run_dir, summary: dict | None = None) -> dict:
         data["reaction_names"] = [str(n) for n in s["reactions"].attrs.get("names", [])]
         data["gauges"] = s["gauges"][...]
         data["gauge_names"] = [str(n) for n in s["gauges"].attrs.get("names", [])]
-        dele = {}
-        if "deletions" in f:
-            for k in f["deletions"]:
-                dele[k] = f["deletions"][k][...]
-        data["deletions"] = dele
+        for group in ("deletions", "insertions"):
+            data[group] = {k: f[group][k][...] for k in f[group]} if group in f else {}
+        kind = f["system"].attrs.get("kind") if "system" in f else None
+    kind = kind.decode() if isinstance(kind, bytes) else kind
+    data["mode"] = str(kind or summary.get("mode") or data["scenario"].get("model", {}).get("kind", "particles"))
     return data
+
+
+def is_adaptive(data) -> bool:
+    return data.get("mode") == "adaptive"
+
+
+def failure_log(data) -> dict:
+    """The run's failure log: the deletion log (particles: a bond deleted when its damage reached
+    one) or the insertion log (adaptive: a cohesive face inserted when it reached its strength);
+    columns time, x, y, z (face centroid, reference coordinates), ..."""
+    return data["insertions"] if is_adaptive(data) else data["deletions"]
 
 
 def load_curve(data, load_name: str) -> np.ndarray:
@@ -181,18 +217,202 @@ def law_mode_one(law, params: dict) -> dict:
     return {"law": law.name, "G_c": G, "strength": math.nan, "parameters": dict(params)}
 
 
-def crack_path_law(system, mesh, group: str) -> dict:
-    """The law on the crack path (face group ``group``) and how the other bonds differ."""
-    on = path_mask(system, mesh, group)
+def _law_on(system, on: np.ndarray) -> tuple[dict, bool, np.ndarray]:
+    """(law_mode_one of the parameters on ``on``, uniform there, (n,) bool: differ from them)."""
     params, uniform = path_parameters(system, on)
     info = law_mode_one(system.law, params)
     off = np.zeros(on.shape, bool)
     for name, v in system.law_parameters.items():
         a = np.broadcast_to(np.asarray(v, dtype=np.float64), on.shape)
         off |= np.abs(a - params[name]) > 1e-12 * max(abs(params[name]), 1e-300)
+    return info, uniform, off
+
+
+def crack_path_law(system, mesh, group: str) -> dict:
+    """The law on the crack path (face group ``group``) and how the other bonds differ."""
+    on = path_mask(system, mesh, group)
+    info, uniform, off = _law_on(system, on)
     info["crack_path"] = {"group": group, "bonds_on_path": int(on.sum()), "path_parameters_uniform": uniform,
                           "bonds_with_other_parameters": int((off & ~on).sum())}
     return info
+
+
+# ============================================================================ adaptive runs: the cohesive faces
+def face_path_mask(system, mesh, group: str) -> np.ndarray:
+    """(n_faces,) bool: the adaptive system's interior faces (``system.topology`` order, the order
+    of its per-face law parameters and state) in face group ``group`` (the crack path)."""
+    from gdem_fracture.scene import GroupSelector
+    from gdem_fracture.selectors import face_mask
+
+    return face_mask(mesh, system.topology.vertices, GroupSelector(group))
+
+
+def crack_path_law_faces(system, mesh, group: str, faces: dict | None = None) -> dict:
+    """:func:`crack_path_law` of an adaptive system: the law on the faces of group ``group``, how
+    the other faces' parameters differ, and where the law may be put: ``insertable_faces_*`` (an
+    extrinsic law: the faces that were candidates for insertion at the start, i.e. still candidates
+    or inserted during the run, from ``faces``), ``bonded_faces_*`` (an intrinsic law on its
+    pre-designated faces), on and off the path."""
+    on = face_path_mask(system, mesh, group)
+    info, uniform, off = _law_on(system, on)
+    insertable = system.candidate.astype(bool).copy()
+    bonded = np.zeros(on.shape, bool)
+    if faces is not None:
+        insertable[faces["inserted"]] = True
+        bonded[faces["bonded"]] = True
+    info["crack_path"] = {"group": group, "faces_on_path": int(on.sum()), "path_parameters_uniform": uniform,
+                          "faces_with_other_parameters": int((off & ~on).sum()),
+                          "insertable_faces_on_path": int((insertable & on).sum()),
+                          "insertable_faces_off_path": int((insertable & ~on).sum()),
+                          "bonded_faces_on_path": int((bonded & on).sum()),
+                          "bonded_faces_off_path": int((bonded & ~on).sum())}
+    return info
+
+
+def face_state(data, system) -> dict | None:
+    """The cohesive faces of an adaptive run at its end, or None when they are not known.
+
+    From the last ``checkpoint.h5`` (``history/``: the law state per face and node pair,
+    ``live``, ``cracked``, ``node_of``; ``state/u``) when there is one, else from ``system``
+    itself when it is the run's own system (it has run: the end state is in memory; no
+    displacement then). Returns ``source`` ("checkpoint" / "run"), ``time``, ``law_state``
+    (n_state, 3, n_faces), ``live`` (the faces carrying the law, in the order they got it:
+    the pre-crack first, then the bonded faces, then the inserted ones), ``precracked``,
+    ``bonded``, ``inserted`` (face ids), ``damage`` and ``dissipated`` ((3, n_faces): the law's
+    damage variable and dissipated energy in J/m^2 per node pair, None if the law has none),
+    ``u_corners`` ((4 T, 3) displacement of the tet corners, the order of the field snapshots, or
+    None)."""
+    fs = None
+    path = Path(data["dir"]) / "checkpoint.h5"
+    if path.exists():
+        with h5py.File(path, "r", locking=False) as f:
+            h = f.get("history")
+            if h is not None and "live" in h and "law_state" in h and "node_of" in h:
+                node_of = h["node_of"][...].astype(np.int64)
+                u = f["state/u"][...] if "state/u" in f else None
+                fs = {"source": "checkpoint", "time": float(f.attrs["time"]), "law_state": h["law_state"][...],
+                      "live": h["live"][...].astype(np.int64),
+                      "u_corners": u[:, node_of].T if u is not None and u.shape[1] > node_of.max() else None}
+    if fs is None and getattr(system, "_calls", 0) > 0:
+        fs = {"source": "run", "time": float(data["time"][-1]), "law_state": system.state_old.copy(),
+              "live": system.live.copy(), "u_corners": None}
+    if fs is None:
+        return None
+    names = list(system.law.state_names)
+    st, live = fs["law_state"], fs["live"]
+    n_pre, n_bonded = int(system.n_precracked), int(system.n_bonded)
+    nf = system.n_faces
+    fs.update({
+        "precracked": live[:n_pre], "bonded": live[n_pre:n_pre + n_bonded], "inserted": live[n_pre + n_bonded:],
+        "damage": st[system._damage_index, :, :nf] if system._damage_index >= 0 else None,
+        "dissipated": st[names.index("dissipated"), :, :nf] if "dissipated" in names else None,
+    })
+    return fs
+
+
+def face_damage(fs: dict | None, system, G_c: float, measure: str = "damage", precracked: float = 1.0) -> np.ndarray:
+    """(3, n_faces) per node pair: ``measure`` = "damage" (the law's damage variable
+    ``damage_state``) or "energy" (dissipated / G_c, clipped to [0, 1], where the law keeps the
+    dissipated energy, else its damage variable); pre-cracked faces count ``precracked``, faces
+    without the law 0."""
+    out = np.zeros((3, system.n_faces))
+    if fs is None:
+        return out
+    if measure == "energy" and fs["dissipated"] is not None and G_c > 0:
+        out[:] = np.clip(fs["dissipated"] / G_c, 0.0, 1.0)
+    elif fs["damage"] is not None:
+        out[:] = fs["damage"]
+    out[:, fs["precracked"]] = precracked
+    return out
+
+
+def _face_energy(data, system, fs: dict | None, G_c: float) -> dict:
+    """The adaptive equivalent of :func:`_deleted_bond_energy`: what the cohesive node pairs
+    dissipated, from their law state at the end (:func:`face_state`), each pair with the lumped
+    area face area / 3. The pairs counted (``cohesive_pairs``): those of the faces inserted during
+    the run or bonded from the start, and the pre-crack's pairs that restarted as cohesive (a
+    pre-crack pair whose shared vertex split later, when a face next to it was inserted, starts
+    from the traction that keeps the forces continuous, ``adaptive.continuity``: dissipated > 0 or
+    damage < 1; the other pre-crack pairs are open from the start and dissipate nothing).
+
+    * ``separated_*``: the pairs whose damage reached one (what a deletion is to a bond);
+      ``separated_energy_ratio`` = their dissipated energy / (G_c x their area), 1 when every
+      separated pair dissipated exactly G_c (the law's own check, as ``deleted_energy_ratio``);
+    * ``cohesive_*``: all of them, the process zone included; ``cohesive_dissipated_over_Gc_area``
+      <= 1 is the share of their G_c spent so far;
+    * ``faces_dissipated_over_ledger``: every face's dissipated energy over the ledger's
+      ``dissipated`` at the last record (1: the state and the ledger agree)."""
+    log = data["insertions"]
+    out = {"n_inserted": int(len(log.get("time", ()))), "n_precracked": int(system.n_precracked),
+           "n_bonded": int(system.n_bonded)}
+    if fs is None:
+        out["face_state"] = "unavailable (no checkpoint.h5)"
+        return out
+    out.update({"face_state_from": fs["source"], "face_state_time_s": fs["time"]})
+    W, D = fs["dissipated"], fs["damage"]
+    if W is None or D is None:
+        return out
+    a3 = np.broadcast_to(system.face_area[None, :] / 3.0, W.shape)
+    pairs = np.zeros(W.shape, bool)
+    pairs[:, np.concatenate([fs["bonded"], fs["inserted"]])] = True
+    pre = fs["precracked"]
+    restarted = (W[:, pre] > 0.0) | (D[:, pre] < 1.0)
+    pairs[:, pre] = restarted
+    sep = pairs & (D >= 1.0)
+    w = W * a3
+    area, sep_area = float(a3[pairs].sum()), float(a3[sep].sum())
+    ledger = float(data["dissipated"][-1])
+    total = float(w.sum())
+    out.update({
+        "cohesive_faces": int(pairs.any(axis=0).sum()), "cohesive_pairs": int(pairs.sum()),
+        "precrack_pairs_restarted": int(restarted.sum()),
+        "cohesive_area_m2": area, "cohesive_dissipated_J": float(w[pairs].sum()),
+        "G_c_x_cohesive_area_J": G_c * area,
+        "cohesive_dissipated_over_Gc_area": float(w[pairs].sum() / (G_c * area)) if area > 0 else math.nan,
+        "faces_dissipated_J": total,
+        "faces_dissipated_over_ledger": total / ledger if ledger > 0 else math.nan,
+        "n_separated_faces": int((sep.all(axis=0) & pairs.all(axis=0)).sum()), "n_separated_pairs": int(sep.sum()),
+        "separated_area_m2": sep_area, "separated_dissipated_J": float(w[sep].sum()),
+        "G_c_x_separated_area_J": G_c * sep_area,
+        "separated_energy_ratio": float(w[sep].sum() / (G_c * sep_area)) if sep_area > 0 else math.nan,
+    })
+    return out
+
+
+def _face_process_zone(system, fs: dict | None, G_c: float, geom: dict, on: np.ndarray) -> dict:
+    """The adaptive equivalent of :func:`_process_zone`: the same keys, from the faces of the
+    ligament group (``on``) at the end of the run: dissipated / G_c (mean of the face's three
+    node pairs; its damage variable for a law without the dissipated energy) against height,
+    and ``separated_crack_length_final_m``: the highest ligament face all of whose pairs
+    separated, above the notch tip (the insertion log gives the cohesive crack's tip instead)."""
+    if fs is None:
+        return {}
+    a = geom["notch_depth"]
+    W = fs["dissipated"]
+    if W is not None:
+        frac = np.clip(W.mean(axis=0) / G_c, 0.0, 1.0)
+        energy = (W * (system.face_area / 3.0)[None, :]).sum(axis=0)
+    elif fs["damage"] is not None:
+        frac = fs["damage"].mean(axis=0)
+        energy = np.zeros(system.n_faces)
+    else:
+        return {}
+    y = system.face_centroid[:, 1]
+    order = np.argsort(y[on], kind="stable")
+    yl, fl = y[on][order], frac[on][order]
+    soft = yl[fl > 0.01]
+    tot = float(energy.sum())
+    sep = on & (fs["damage"] >= 1.0).all(axis=0) if fs["damage"] is not None else np.zeros(on.shape, bool)
+    return {
+        "process_zone_time_s": fs["time"],
+        "ligament_profile": {"y": yl.tolist(), "dissipated_fraction": fl.tolist()},
+        "most_damaged_ligament_bond_height_m": float(yl[np.argmax(fl)] - a) if yl.size else math.nan,
+        "softening_front_m": float(soft.max() - a) if soft.size else 0.0,
+        "ligament_energy_share": float(energy[on].sum() / tot) if tot > 0 else math.nan,
+        "damage_decreases_up_the_ligament": bool(np.all(np.diff(
+            np.maximum.accumulate(fl[::-1])[::-1]) <= 1e-12)) if fl.size else False,
+        "separated_crack_length_final_m": float(y[sep].max() - a) if sep.any() else 0.0,
+    }
 
 
 # ============================================================================ energies from the log
@@ -289,7 +509,11 @@ def _hinge_share(mesh, depth: float) -> float:
 
 
 def _beam_crack(data, geom) -> dict:
-    d = data["deletions"]
+    """Where the crack started and how far it ran, from the failure log (:func:`failure_log`):
+    the deleted bonds of a particle run; the inserted faces of an adaptive run (there the crack
+    is the cohesive crack, its tip where the faces reach their strength, the process zone
+    included)."""
+    d = failure_log(data)
     a = geom["notch_depth"]
     if not d or len(d.get("time", [])) == 0:
         return {"crack_started_at": None, "crack_on_ligament_fraction": math.nan, "crack_length_final_m": 0.0}
@@ -384,7 +608,9 @@ def cohesive_reference_cached(run_dir, law: dict, geom: dict, material: dict, pl
 
 
 def notched_beam_analysis(data, model=None, with_reference: bool = True, reference_mesh_sizes: dict | None = None):
-    """(errors dict, series, system) of a notched-beam run."""
+    """(errors dict, series, system) of a notched-beam run (particle or adaptive mode: see the
+    module docstring for the keys an adaptive run has instead of the bonds'; its ``series`` then
+    holds ``faces``, :func:`face_state`)."""
     doc = data["scenario"]
     geom = generator_geometry(doc["mesh"])
     mat = doc["material"]
@@ -395,11 +621,17 @@ def notched_beam_analysis(data, model=None, with_reference: bool = True, referen
     if model is None:
         _, model = _rebuild(data)
     system = model.system
-    law = crack_path_law(system, model.mesh, "ligament")
+    adaptive = is_adaptive(data)
+    if adaptive:
+        faces = face_state(data, system)
+        law = crack_path_law_faces(system, model.mesh, "ligament", faces)
+    else:
+        law = crack_path_law(system, model.mesh, "ligament")
     lig_area = (geom["depth"] - geom["notch_depth"]) * geom["thickness"]
     published = published_reference(geom, float(mat["young_modulus"]), float(mat["poisson_ratio"]))
     out = {
-        "kind": "notched_beam",
+        "kind": "notched_beam", "mode": data["mode"],
+        "crack_log": "insertion log" if adaptive else "deletion log",
         "geometry": {k: geom[k] for k in ("span", "depth", "thickness", "notch_depth", "notch_width", "overhang")},
         "law": law["law"], "G_F": law["G_c"], "f_t": law["strength"], "crack_path": law["crack_path"],
         "peak_load_N": float(P[ip]), "deflection_at_peak_m": float(dfl[ip]), "time_at_peak_s": float(t[ip]),
@@ -431,10 +663,17 @@ def notched_beam_analysis(data, model=None, with_reference: bool = True, referen
     out["ligament_hinge_share"] = hinge
     out["dissipated_over_GF_ligament_off_hinge"] = float(
         data["dissipated"][-1] / (law["G_c"] * lig_area * (1.0 - hinge)))
-    out.update(_deleted_bond_energy(data, system, law["G_c"]))
     out.update(_beam_crack(data, geom))
-    out.update(_process_zone(data, system, system.law, law["G_c"], geom))
+    if adaptive:
+        out.update(_face_energy(data, system, faces, law["G_c"]))
+        out.update(_face_process_zone(system, faces, law["G_c"], geom,
+                                      face_path_mask(system, model.mesh, "ligament")))
+    else:
+        out.update(_deleted_bond_energy(data, system, law["G_c"]))
+        out.update(_process_zone(data, system, system.law, law["G_c"], geom))
     series = {"time": t, "P": P, "deflection": dfl, "cmod": cmod}
+    if adaptive:
+        series["faces"] = faces
     if with_reference:
         why_not = _three_point_bending(doc)
         if why_not:
@@ -496,7 +735,8 @@ def _smoothed_peak(x, P, ref, window: float = 0.1e-3) -> dict:
 
 
 def dcb_analysis(data, model=None):
-    """(errors dict, series, system) of a DCB run."""
+    """(errors dict, series, system) of a DCB run (particle or adaptive mode, as
+    :func:`notched_beam_analysis`)."""
     doc = data["scenario"]
     geom = generator_geometry(doc["mesh"])
     E = float(doc["material"]["young_modulus"])
@@ -508,14 +748,20 @@ def dcb_analysis(data, model=None):
     if model is None:
         _, model = _rebuild(data)
     system = model.system
-    law = crack_path_law(system, model.mesh, "interface")
+    adaptive = is_adaptive(data)
+    if adaptive:
+        faces = face_state(data, system)
+        law = crack_path_law_faces(system, model.mesh, "interface", faces)
+    else:
+        law = crack_path_law(system, model.mesh, "interface")
     G = law["G_c"]
     t = data["time"]
     ip = int(np.argmax(P))
     Pc = dcb_initiation_load(a0, Ep, B, h, G)
     Pc_simple = dcb_initiation_load(a0, Ep, B, h, G, chi=0.0)
     out = {
-        "kind": "dcb", "law": law["law"], "G_c": G, "strength": law["strength"], "crack_path": law["crack_path"],
+        "kind": "dcb", "mode": data["mode"], "crack_log": "insertion log" if adaptive else "deletion log",
+        "law": law["law"], "G_c": G, "strength": law["strength"], "crack_path": law["crack_path"],
         "geometry": {"length": L, "arm_thickness": h, "width": B, "crack_length": a0},
         "E_beam_theory": Ep, "plane_strain": plane_strain,
         "peak_load_N": float(P[ip]), "opening_at_peak_m": float(op[ip]),
@@ -526,8 +772,9 @@ def dcb_analysis(data, model=None):
         "G_c_x_interface_J": G * B * (L - a0),
         "dissipated_over_Gc_interface": float(data["dissipated"][-1] / (G * B * (L - a0))),
     }
-    # crack front from the deletion log: largest x of the deleted interface bonds so far
-    d = data["deletions"]
+    # crack front from the failure log: largest x of the deleted interface bonds (particles) / of
+    # the inserted interface faces (adaptive: the cohesive crack's tip, process zone included) so far
+    d = failure_log(data)
     front = np.full(t.shape, a0)
     if d and len(d.get("time", [])):
         order = np.argsort(d["time"], kind="stable")
@@ -537,7 +784,7 @@ def dcb_analysis(data, model=None):
             run_max = np.maximum.accumulate(xx)
             k = np.searchsorted(tt, t, side="right")
             front = np.where(k > 0, np.maximum(a0, run_max[np.maximum(k - 1, 0)]), a0)
-        out["deleted_interface_fraction"] = float(on.mean())
+        out["inserted_interface_fraction" if adaptive else "deleted_interface_fraction"] = float(on.mean())
         out["crack_started_at"] = (float(d["x"][order][0]), float(d["y"][order][0]))
     out["crack_length_final_m"] = float(front[-1])
     # propagation branch: after the peak, crack front between a0 + 2 elements and L - 2.5 h
@@ -560,8 +807,17 @@ def dcb_analysis(data, model=None):
     out["floor"] = {"peak_tolerance": DCB_PEAK_TOLERANCE, "exponent_tolerance": DCB_EXPONENT_TOLERANCE,
                     "met": bool(abs(out["peak_error"]) <= DCB_PEAK_TOLERANCE
                                 and out.get("propagation_exponent_error", math.inf) <= DCB_EXPONENT_TOLERANCE)}
-    out.update(_deleted_bond_energy(data, system, G))
     series = {"time": t, "P": P, "opening": op, "front": front, "branch": branch}
+    if adaptive:
+        out.update(_face_energy(data, system, faces, G))
+        on_path = face_path_mask(system, model.mesh, "interface")
+        if faces is not None and faces["damage"] is not None:
+            sep = on_path & (faces["damage"] >= 1.0).all(axis=0)
+            out["separated_crack_length_final_m"] = float(max(a0, system.face_centroid[sep, 0].max())) \
+                if sep.any() else a0
+        series["faces"] = faces
+    else:
+        out.update(_deleted_bond_energy(data, system, G))
     return out, series, system
 
 
@@ -596,13 +852,28 @@ def report(run_dir, render: bool = True, with_reference: bool = True, merge_summ
             window = None
         figs.append(fp.plot_energies(run_dir, data))
         if render:
+            G = res.get("G_F", res.get("G_c"))
+            scale = 100.0 if gen == "notched_beam" else 5.0
             try:
-                G = res.get("G_F", res.get("G_c"))
-                res["render"] = fp.render_damage_png(data, system, system.law, G, run_dir / "damage.png",
-                                                     window=window, scale=100.0 if gen == "notched_beam" else 5.0)
+                if is_adaptive(data):
+                    res["render"] = fp.render_adaptive_damage_png(data, system, series.get("faces"), G,
+                                                                  run_dir / "damage.png", window=window, scale=scale)
+                else:
+                    res["render"] = fp.render_damage_png(data, system, system.law, G, run_dir / "damage.png",
+                                                         window=window, scale=scale)
                 figs.append(run_dir / "damage.png")
             except Exception as exc:  # no display / VTK problems must not lose the numbers
                 res["render_error"] = repr(exc)
+            if is_adaptive(data):
+                try:
+                    group = FRACTURE_GENERATORS[gen][1]
+                    on = face_path_mask(system, system.mesh, group)
+                    res.setdefault("render", {}).update(fp.render_crack_faces_png(
+                        system, series.get("faces"), on, run_dir / "crack_faces.png",
+                        camera="zy" if gen == "notched_beam" else "xz"))
+                    figs.append(run_dir / "crack_faces.png")
+                except Exception as exc:
+                    res["render_crack_faces_error"] = repr(exc)
     res["figures"] = [str(Path(p).name) for p in figs]
     res["report_time_s"] = time.perf_counter() - t0
     (run_dir / REPORT_NAME).write_text(json.dumps(jsonable(res), indent=2) + "\n")
@@ -623,13 +894,16 @@ def fracture_block(res: dict) -> dict:
 
 def fracture_summary(out, scenario, summary: dict, model=None, log=print) -> dict:
     """End-of-run hook of ``gdem run``, called once results.h5 is closed and before summary.json
-    is written: for a notched-beam or DCB scene in particle mode, the fracture report of the run
-    folder ``out`` (fracture_report.json; the figures with ``[output] plots = true``); returns
-    ``summary`` with its ``fracture`` block (the caller writes summary.json). Other scenes (another
-    mesh generator, continuum mode, bonds that cannot fail) and runs that recorded nothing:
-    ``summary`` unchanged. Never raises: a failed report is recorded as ``fracture.error``."""
-    if scenario.mesh.generator not in FRACTURE_GENERATORS or scenario.model.kind != "particles" \
-            or scenario.failure.criterion is None or not summary.get("energy_ledger_J"):
+    is written: for a notched-beam or DCB scene in particle mode or in adaptive mode, the fracture
+    report of the run folder ``out`` (fracture_report.json; the figures with ``[output] plots =
+    true``); returns ``summary`` with its ``fracture`` block (the caller writes summary.json).
+    Other scenes (another mesh generator, continuum mode, bonds or a law that cannot fail) and
+    runs that recorded nothing: ``summary`` unchanged. Never raises: a failed report is recorded
+    as ``fracture.error``."""
+    try:
+        if not _reportable(scenario, summary, model):
+            return summary
+    except Exception:  # a scenario object without what is asked: not a fracture run
         return summary
     try:
         res = report(out, render=scenario.output.plots, figures=scenario.output.plots, model=model,
@@ -643,8 +917,34 @@ def fracture_summary(out, scenario, summary: dict, model=None, log=print) -> dic
     return summary
 
 
+def _reportable(scenario, summary: dict, model=None) -> bool:
+    """Does :func:`fracture_summary` report this run? A notched-beam / DCB scene that recorded
+    energies, in particle mode with a failure criterion, or in adaptive mode with a law that can
+    crack (extrinsic, or intrinsic on bonded faces: not a law that never fails)."""
+    if scenario.mesh.generator not in FRACTURE_GENERATORS or not summary.get("energy_ledger_J"):
+        return False
+    if scenario.model.kind == "particles":
+        return scenario.failure.criterion is not None
+    if scenario.model.kind == "adaptive":
+        system = getattr(model, "system", None)
+        return summary.get("adaptive") is not None and not getattr(system, "never_fails", False)
+    return False
+
+
 def describe(res: dict) -> list[str]:
-    """One or two lines of the report for the run's log."""
+    """Two lines of the report for the run's log (three for an adaptive run: the cohesive faces)."""
+    lines = _describe_loads(res)
+    if res.get("mode") == "adaptive":
+        ratio = res.get("separated_energy_ratio")
+        sep = (f"the separated node pairs dissipated {ratio:.4f} x G_c x their area"
+               if ratio is not None and math.isfinite(ratio) else "no node pair separated")
+        bonded = f" ({res['n_bonded']} bonded from the start)" if res.get("n_bonded") else ""
+        lines.append(f"fracture: {res.get('n_inserted', 0)} faces inserted{bonded}, "
+                     f"{res.get('n_separated_faces', 0)} separated; {sep}")
+    return lines
+
+
+def _describe_loads(res: dict) -> list[str]:
     if res["kind"] == "notched_beam":
         pub = res["published_reference"]
         if pub["available"]:

@@ -81,7 +81,7 @@ def plot_notched_beam(out_dir, res, series, label="GDEM run") -> list[Path]:
     ax.axhline(lig, color="0.5", lw=0.8, ls=":")
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("crack length above the notch tip (mm)")
-    ax.set_title(f"crack length from the deletion log (ligament {lig:g} mm)")
+    ax.set_title(f"crack length from the {res.get('crack_log', 'deletion log')} (ligament {lig:g} mm)")
     ax.grid(True, alpha=0.3)
     paths.append(save(fig, out_dir / "crack_length.png"))
     return paths
@@ -127,7 +127,8 @@ def plot_dcb(out_dir, res, series, label="GDEM run") -> list[Path]:
         ax.set_title("DCB propagation branch")
         paths.append(save(fig, out_dir / "dcb_loglog.png"))
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    ax.plot(series["time"] * 1e3, series["front"] * 1e3, lw=1.4, label="crack front (deletion log)")
+    ax.plot(series["time"] * 1e3, series["front"] * 1e3, lw=1.4,
+            label=f"crack front ({res.get('crack_log', 'deletion log')})")
     root = math.sqrt(E * h**3 * G / 12.0)
     a_bt = np.sqrt(np.maximum(op, 0.0) * E * h**3 / (8.0 * root)) - CHI_KANNINEN * h  # CBT a(delta) on the branch
     a_bt = np.where(a_bt >= a0, a_bt, np.nan)
@@ -144,9 +145,10 @@ def plot_energies(out_dir, data) -> Path:
     plt = _plt()
     t = data["time"] * 1e3
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    for k, lab in (("external_work", "external work"), ("tet_strain", "tet strain"), ("bond", "bond recoverable"),
-                   ("dissipated", "dissipated by bonds"), ("damping", "damping work"), ("kinetic", "kinetic"),
-                   ("balance_residual", "balance residual")):
+    what = "cohesive faces" if data.get("mode") == "adaptive" else "bonds"
+    for k, lab in (("external_work", "external work"), ("tet_strain", "tet strain"),
+                   ("bond", f"{what} recoverable"), ("dissipated", f"dissipated by {what}"),
+                   ("damping", "damping work"), ("kinetic", "kinetic"), ("balance_residual", "balance residual")):
         ax.plot(t, data[k], lw=1.2, label=lab)
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("energy (J)")
@@ -218,3 +220,73 @@ def render_damage_png(data, system, law, G_c: float, path_png, camera="xy", wind
     return {"render_time_s": t_state, "render_damage_time_s": t_damage,
             "render_from": "checkpoint" if ck is not None else "deletion log",
             "bonds_damaged_over_half": int(np.count_nonzero(dmg > 0.5))}
+
+
+# ---------------------------------------------------------------------------- adaptive runs
+def render_adaptive_damage_png(data, system, faces, G_c: float, path_png, camera="xy", window=None, title="",
+                               scale: float = 200.0) -> dict:
+    """damage.png of an adaptive run (the counterpart of :func:`render_damage_png`): the body on
+    the tet corners (the field snapshots' exploded topology, so the cracks show as gaps),
+    displaced x ``scale`` (the last field snapshot, else the checkpoint), each tet coloured by
+    the largest damage of the cohesive faces it touches -- energy-based as for the bonds:
+    dissipated / G_c per node pair where the law keeps the dissipated energy, else its damage
+    variable; the pre-crack counts 0, as the particle report's unbonded faces --, the faces
+    separated during the run (every node pair at damage 1) in gold. ``faces``:
+    :func:`gdem_fracture.report.fracture.face_state` (None: no state, only the displacement)."""
+    from gdem_fracture.output.render import render_damage
+    from gdem_fracture.report.fracture import face_damage
+
+    pairs = system.topology.pairs
+    dmg = face_damage(faces, system, G_c, "energy", precracked=0.0).max(axis=0)
+    T = system.n_tets
+    tet_d = np.zeros(T)
+    np.maximum.at(tet_d, pairs[:, 0], dmg)
+    np.maximum.at(tet_d, pairs[:, 1], dmg)
+    pts = np.asarray(system.output_reference).T
+    cells = system.output_cells
+    u, t_state = (faces["u_corners"], faces["time"]) if faces is not None else (None, float(data["time"][-1]))
+    snap = _last_snapshot(data["dir"])
+    if snap is not None and snap[1].shape == pts.shape and (u is None or snap[0] >= t_state):
+        t_state, u = snap
+    keep = np.arange(T)
+    if window is not None:
+        c = pts[cells].mean(axis=1)
+        lo, hi = np.asarray(window[0]), np.asarray(window[1])
+        keep = np.flatnonzero(np.all((c >= lo) & (c <= hi), axis=1))
+    sep = (face_damage(faces, system, G_c, "damage", precracked=0.0) >= 1.0).all(axis=0)
+    idx = np.flatnonzero(sep)
+    inwin = np.isin(pairs[idx, 0], keep) | np.isin(pairs[idx, 1], keep)
+    broken = system.topology.corners[idx[inwin]].reshape(-1, 3) if inwin.any() else None
+    render_damage(path_png, pts, cells[keep], u, tet_d[keep], scale=scale,
+                  title=title or f"cohesive-face damage at t = {t_state * 1e3:.1f} ms", camera=camera,
+                  broken_faces=broken, scalar_title="damage")
+    return {"render_time_s": t_state, "render_damage_time_s": faces["time"] if faces is not None else None,
+            "render_from": faces["source"] if faces is not None else "no face state",
+            "faces_damaged_over_half": int(np.count_nonzero(dmg > 0.5)), "faces_separated": int(idx.size)}
+
+
+def render_crack_faces_png(system, faces, on_path, path_png, camera="zy", title="") -> dict:
+    """crack_faces.png of an adaptive run: the crack plane seen face-on (``camera``: "zy" for the
+    ligament plane x = 0 of a notched beam, "xz" for a DCB's mid-plane), in the reference
+    configuration, with the body's feature edges: the faces of the crack path (``on_path``,
+    (n_faces,) bool) and every face carrying the law, coloured by the law's damage variable
+    (``damage_state``, the mean of the face's three node pairs; the pre-crack 1), grey where no
+    law was inserted. Uses :func:`gdem_fracture.output.render.render_crack_faces`."""
+    from gdem_fracture.output.render import render_crack_faces
+    from gdem_fracture.report.fracture import face_damage
+
+    mesh = system.mesh
+    live = faces["live"] if faces is not None else np.zeros(0, np.int64)
+    draw = np.asarray(on_path, bool).copy()
+    draw[live] = True
+    has_law = np.zeros(draw.shape, bool)
+    has_law[live] = True
+    ids = np.flatnonzero(draw)
+    D = face_damage(faces, system, 0.0, "damage").mean(axis=0)
+    values = np.where(has_law[ids], D[ids], np.nan)
+    t = faces["time"] if faces is not None else math.nan
+    render_crack_faces(path_png, mesh.points, system.topology.vertices[ids], values, cells=mesh.tets, camera=camera,
+                       title=title or f"cohesive faces at t = {t * 1e3:.1f} ms: damage D (grey: not inserted)",
+                       scalar_title="damage D")
+    return {"crack_faces_drawn": int(ids.size), "crack_faces_with_law": int(has_law[ids].sum()),
+            "crack_faces_damage_one": int(np.count_nonzero(values >= 1.0))}

@@ -641,7 +641,9 @@ def _parse_bond(doc: dict, model: ModelSpec, material: MaterialSpec, base_dir: P
         raise InputError(f"[bond] law '{law.name}' is extrinsic (put on a face when it reaches its strength): "
                          f"it needs [model] kind = \"adaptive\", not \"{model.kind}\"",
                          'set [model] kind = "adaptive", or use a law with an elastic branch (e.g. "linear_softening")')
-    if model.kind == "adaptive" and not law.extrinsic and not n.has("bonded"):
+    # an intrinsic law with no damage never fails: in adaptive mode no face becomes a bond (the rod
+    # with --set model.kind=adaptive is the continuum); a softening one must say where it sits
+    if model.kind == "adaptive" and not law.extrinsic and not n.has("bonded") and law.damage_state:
         raise InputError(f"[model] kind = \"adaptive\" inserts cohesive faces with an extrinsic law; '{law.name}' is "
                          "intrinsic (it has an elastic branch): it goes on pre-designated faces only, [bond] bonded",
                          'use law = "camacho_ortiz" or "exponential_extrinsic" (docs/laws.md), or give '

@@ -1,0 +1,269 @@
+"""The time loop of one rank of a distributed run (MPI through mpi4py).
+
+Every rank builds the scene the serial way (mesh, global system, loads, mass scaling; the same
+numbers on every rank), rank 0 partitions the tets with METIS and broadcasts the parts and the
+time step, then each rank keeps its piece (:mod:`gdem_fracture.parallel.domain`) and advances
+it with the serial :class:`~gdem_fracture.integrator.ExplicitIntegrator` (staged step, the
+compiled kernels unchanged). The only change to a step: before each force evaluation the ghost
+nodes' displacements are received from their owners (non-blocking sends and receives of each
+neighbour's nodes). The forces on the nodes a rank owns are then the serial run's, bit for bit,
+and so are their velocities and displacements.
+
+Ledger: each rank counts its own tets, nodes, loads and the bonds whose owner tet it owns;
+rank 0 sums them (``reduce_ledger``), so the energies equal the serial run's to round-off (the
+sums are taken in another order). A bond that crosses ranks is evaluated on both sides from the
+same numbers, so both delete it at the same step; it is logged once, by the rank of its owner
+tet (``rows``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from gdem_fracture.integrator import ExplicitIntegrator, Ledger
+from gdem_fracture.loads.nodal import NodalTraction, NodalVelocity
+from gdem_fracture.parallel.domain import Domain, build_domain
+
+#: Ledger fields summed over ranks (the rest: momentum and impulse, also summed, and ``largest``)
+_SUMMED = tuple(f.name for f in dataclasses.fields(Ledger) if f.name not in ("impulse", "momentum", "largest"))
+
+
+class HaloExchange:
+    """Receive the ghost nodes' displacements from their owners (one message per neighbour and
+    direction, posted together, then waited for)."""
+
+    def __init__(self, comm, domain: Domain):
+        self.comm = comm
+        self.recv = [(q, idx, np.empty((3, idx.size))) for q, idx in domain.recv]
+        self.send = [(q, idx, np.empty((3, idx.size))) for q, idx in domain.send]
+        self.bytes_per_exchange = sum(b.nbytes for _, _, b in self.recv)
+        self.n_exchanges = 0
+        self.wait_s = 0.0  # time spent in the wait for the messages (s, summed)
+        from mpi4py import MPI
+
+        self._waitall = MPI.Request.Waitall
+
+    def exchange(self, u: np.ndarray) -> None:
+        reqs = [self.comm.Irecv(buf, source=q, tag=17) for q, _, buf in self.recv]
+        for q, idx, buf in self.send:
+            np.take(u, idx, axis=1, out=buf)
+            reqs.append(self.comm.Isend(buf, dest=q, tag=17))
+        t0 = time.perf_counter()
+        self._waitall(reqs)
+        self.wait_s += time.perf_counter() - t0
+        for _, idx, buf in self.recv:
+            u[:, idx] = buf
+        self.n_exchanges += 1
+
+
+class RankSystem:
+    """The local system as the integrator sees it: the serial system's interface, with the ghost
+    displacements refreshed before each force evaluation and the deletion rows in global numbers
+    (kept by the rank that owns the bond's owner tet)."""
+
+    def __init__(self, domain: Domain, halo: HaloExchange):
+        self._inner = domain.system
+        self._domain = domain
+        self._halo = halo
+
+    def __getattr__(self, name):  # everything else is the serial system's
+        return getattr(self._inner, name)
+
+    def forces(self, u, f, with_energy: bool = False):
+        self._halo.exchange(u)
+        return self._inner.forces(u, f, with_energy)
+
+    def fail_bonds(self, u, time: float) -> list[tuple]:
+        rows = self._inner.fail_bonds(u, time)
+        if not rows:
+            return rows
+        d = self._domain
+        kept = []
+        for r in rows:  # (time, bond, x, y, z, tet_a, tet_b, ...): a handful per step at most
+            if d.own_tet[r[5]]:
+                kept.append((r[0], int(d.bonds[r[1]]), *r[2:5], int(d.tets[r[5]]), int(d.tets[r[6]]), *r[7:]))
+        return kept
+
+
+def local_tractions(tractions, g2l: np.ndarray, own_node: np.ndarray) -> list[NodalTraction]:
+    """The traction loads on this rank's own nodes (local numbers)."""
+    out = []
+    for tr in tractions:
+        loc = g2l[tr.nodes]
+        keep = (loc >= 0) & own_node[np.maximum(loc, 0)]
+        out.append(dataclasses.replace(tr, nodes=loc[keep], unit_force=np.ascontiguousarray(tr.unit_force[:, keep])))
+    return out
+
+
+def local_velocities(velocities, g2l: np.ndarray, own_node: np.ndarray) -> list[NodalVelocity]:
+    """The prescribed velocities of this rank's own nodes; ghost nodes under a prescribed velocity
+    get it too (they are overwritten by the exchange before they are read, but they then move as
+    their owner's copy does in between)."""
+    out = []
+    for bc in velocities:
+        loc = g2l[bc.nodes]
+        keep = (loc >= 0) & own_node[np.maximum(loc, 0)]
+        out.append(dataclasses.replace(bc, nodes=loc[keep]))
+    return out
+
+
+def _refuse_unsupported(scenario) -> None:
+    from gdem_fracture.errors import InputError
+
+    m = scenario.model
+    if m.kind not in ("particles", "continuum"):
+        raise InputError(f"[model] kind = \"{m.kind}\" does not run on several ranks yet (particles and continuum do)",
+                         "run it on one process, or use kind \"particles\" or \"continuum\"")
+    if m.local_damping or m.stiffness_damping or m.kinetic_damping:
+        raise InputError("local, stiffness-proportional and kinetic damping do not run on several ranks yet "
+                         "(mass-proportional [model] damping does)", "run it on one process, or use [model] damping")
+    if getattr(scenario, "contact", None) is not None:
+        raise InputError("[contact] (general contact) does not run on several ranks yet",
+                         "run it on one process, or remove [contact]")
+
+
+class RankRun:
+    """One rank's share of a run on the ranks of ``comm``: its domain and its integrator, from the
+    global scene every rank built (``system``, loads, initial velocities; the same numbers on
+    every rank), the step ``dt`` and the tets' ``parts`` (the same on every rank: rank 0's,
+    broadcast). ``RankRun.build`` does the global part too (the Python entry point)."""
+
+    def __init__(self, comm, scenario, system, tractions, velocities, initial, dt: float, parts: np.ndarray,
+                 log=None):
+        from gdem_fracture.initial import ResolvedInitial, apply_initial
+
+        _refuse_unsupported(scenario)
+        self.comm = comm
+        self.rank, self.size = comm.Get_rank(), comm.Get_size()
+        self.scenario, self.global_system, self.dt = scenario, system, float(dt)
+        self.log = log if (log is not None and self.rank == 0) else (lambda *a: None)
+        self.parts = np.asarray(parts, dtype=np.int64)
+        d = self.domain = build_domain(system, self.parts, self.rank, self.size)
+        self.g2l = np.full(system.n_nodes, -1, dtype=np.int64)
+        self.g2l[d.node] = np.arange(d.node.size)
+        self.halo = HaloExchange(comm, d)
+        own = d.own_node
+        integ = self.integ = ExplicitIntegrator(
+            RankSystem(d, self.halo), local_tractions(tractions, self.g2l, own),
+            local_velocities(velocities, self.g2l, own), self.dt, damping=scenario.model.damping, fused=False)
+        # the energy-growth guard judges the whole run's ledger (ledger()), not a rank's share
+        self.energy_tolerance, integ.energy_tolerance = integ.energy_tolerance, np.inf
+        self._largest, self._violations, self._first_violation = 0.0, 0, 0.0
+        integ.counted_mass = np.where(own, d.system.mass, 0.0)
+        integ.inv_m = np.where(own, integ.inv_m, 0.0)  # ghosts keep their velocity: their u is received
+        if initial is not None:
+            apply_initial(integ, ResolvedInitial(np.ascontiguousarray(initial.velocity[:, d.node]), initial.entries))
+        counts = comm.allgather((d.n_own_tets, d.tets.size - d.n_own_tets, self.halo.bytes_per_exchange, len(d.recv)))
+        self.halo_bytes_per_step = [c[2] for c in counts]
+        self.log(f"  {self.size} ranks (METIS parts of the face graph): own tets "
+                 f"{', '.join(str(c[0]) for c in counts)}; ghost tets {', '.join(str(c[1]) for c in counts)}; "
+                 f"halo received per step {', '.join(f'{c[2]} B' for c in counts)}")
+
+    @classmethod
+    def build(cls, scenario, comm=None, parts: np.ndarray | None = None, log=None) -> "RankRun":
+        """Build the scene (every rank), choose the step and partition (rank 0, broadcast), then
+        this rank's share. Collective."""
+        from mpi4py import MPI
+
+        from gdem_fracture.initial import resolve_initial
+        from gdem_fracture.loads.nodal import resolve_loads
+        from gdem_fracture.model_builder import build_model
+        from gdem_fracture.parallel.partition import partition_tets
+        from gdem_fracture.run import choose_time_step
+        from gdem_fracture.stable_dt import mass_scaling
+
+        _refuse_unsupported(scenario)
+        comm = comm if comm is not None else MPI.COMM_WORLD
+        model = build_model(scenario)
+        system = model.system
+        tractions, velocities = resolve_loads(system, scenario.loads)
+        initial = resolve_initial(system, scenario.initial)
+        if scenario.time.mass_scaling_dt:
+            mass_scaling(system, scenario.time.mass_scaling_dt, scenario.time.safety_factor)
+        dt = None
+        if comm.Get_rank() == 0:
+            dt = choose_time_step(scenario, system)[0]
+            if parts is None:
+                parts = partition_tets(system.mesh.tets, comm.Get_size())
+        dt, parts = comm.bcast((dt, parts), root=0)
+        run = cls(comm, scenario, system, tractions, velocities, initial, dt, parts, log=log)
+        run.model = model
+        return run
+
+    # ------------------------------------------------------------------ the loop
+    def advance_to(self, t: float) -> int:
+        return self.integ.advance_to(t)
+
+    def ledger(self) -> Ledger:
+        """The run's ledger, summed over ranks (every rank gets it). Collective. A NaN on any
+        rank, or the whole run's energy growing (the serial guard's rule, on the summed ledger),
+        raises UnstableRunError on every rank."""
+        from mpi4py import MPI
+
+        from gdem_fracture.errors import UnstableRunError
+
+        try:
+            led = self.integ.measure()
+            problem = None
+        except UnstableRunError as exc:
+            led, problem = self.integ.ledger, (exc.problem, exc.fix)
+        problems = [p for p in self.comm.allgather(problem) if p is not None]
+        if problems:
+            s = self.integ.state
+            raise UnstableRunError(*problems[0], time=s.time, step=s.step)
+        vec = np.array([getattr(led, n) for n in _SUMMED] + [*led.momentum, *led.impulse])
+        total = np.zeros_like(vec)
+        self.comm.Allreduce(vec, total, op=MPI.SUM)
+        k = len(_SUMMED)
+        out = Ledger(**{n: float(total[i]) for i, n in enumerate(_SUMMED)})
+        out.momentum, out.impulse = total[k:k + 3].copy(), total[k + 3:k + 6].copy()
+        self._guard(out)
+        return out
+
+    def _guard(self, led: Ledger) -> None:
+        """The serial integrator's energy-growth rule (ExplicitIntegrator.measure) on the whole
+        run's ledger: the same numbers on every rank, so every rank raises or none does."""
+        from gdem_fracture.errors import UnstableRunError
+
+        terms = (led.kinetic, led.tet_strain, led.bond, led.dissipated, led.released, led.contact, led.damping,
+                 abs(led.external_work))
+        self._largest = max(self._largest, *terms)
+        led.largest = self._largest
+        r = abs(led.residual)
+        if self._largest > 0 and r > self.energy_tolerance * self._largest:
+            if self._violations == 0:
+                self._first_violation = r
+            self._violations += 1
+        else:
+            self._violations, self._first_violation = 0, 0.0
+        if self._violations >= 3 and r > 10.0 * self._first_violation:
+            s = self.integ.state
+            raise UnstableRunError(
+                f"the energy balance broke at t = {s.time:.6g} s (step {s.step}): residual {led.residual:.3g} J is "
+                f"{r / self._largest:.1%} of the largest energy {self._largest:.3g} J (energy is growing: the step "
+                "is unstable)", "lower time.dt or time.safety_factor (or let dt be automatic)", time=s.time,
+                step=s.step)
+
+    def gather_state(self, with_forces: bool = False) -> tuple[np.ndarray, ...] | None:
+        """(u, v) (and f) of every global node, (3, N) each, on rank 0 (None elsewhere). Collective."""
+        d, s = self.domain, self.integ.state
+        own = d.own_node
+        arrays = (s.u, s.v, s.f) if with_forces else (s.u, s.v)
+        parts = self.comm.gather((d.node[own], *(a[:, own] for a in arrays)), root=0)
+        if self.rank != 0:
+            return None
+        n = self.global_system.n_nodes
+        out = tuple(np.full((3, n), np.nan) for _ in arrays)
+        for nodes, *values in parts:
+            for o, x in zip(out, values):
+                o[:, nodes] = x
+        return out
+
+    def deletions(self) -> list[tuple] | None:
+        """Every rank's deletion rows (each bond once), by time, on rank 0. Collective."""
+        rows = self.comm.gather(self.integ.deletions, root=0)
+        if self.rank != 0:
+            return None
+        return sorted((r for part in rows for r in part), key=lambda r: (r[0], r[1]))

@@ -1,0 +1,151 @@
+"""The same run on 1 and 2 MPI ranks (gdem_fracture.parallel): u and v bitwise equal at every
+recorded step (particles, with and without deletions across the cut; continuum, co-rotated and
+small strain), energies to round-off, each deletion logged once; `mpiexec -n 2 gdem run` writes
+one result; a rank that dies takes the run down (no hang).
+
+Needs the optional extra (`pip install -e '.[mpi]'`: mpi4py, mpich, pymetis); skipped without."""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mpi4py")
+pytest.importorskip("pymetis")
+
+ROOT = Path(__file__).resolve().parents[1]
+ROD = ROOT / "scenarios" / "thesis_rod_longitudinal.toml"
+CASE = ROOT / "tests" / "mpi_cases" / "rank_compare.py"
+_venv_mpiexec = Path(sys.executable).parent / "mpiexec"
+MPIEXEC = str(_venv_mpiexec) if _venv_mpiexec.exists() else shutil.which("mpiexec")
+pytestmark = pytest.mark.skipif(MPIEXEC is None, reason="no mpiexec (pip install -e '.[mpi]')")
+ENV = dict(os.environ, NUMBA_NUM_THREADS="1", MPLBACKEND="Agg")
+
+
+def _mpi(n: int, *args, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([MPIEXEC, "-n", str(n), *args], capture_output=True, text=True, env=ENV,
+                          timeout=timeout, cwd=ROOT)
+
+
+def _ranks(tmp_path, n: int, scenario, *extra) -> dict:
+    out = tmp_path / f"ranks{n}.npz"
+    p = _mpi(n, sys.executable, str(CASE), str(scenario), str(out), *extra)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return dict(np.load(out))
+
+
+def _compare(tmp_path, scenario, *extra) -> tuple[dict, dict]:
+    one, two = _ranks(tmp_path, 1, scenario, *extra), _ranks(tmp_path, 2, scenario, *extra)
+    assert one["u"].shape[0] >= 5 and one["steps"] == two["steps"]
+    assert np.abs(one["v"]).max() > 0.0  # something moved
+    for k in range(one["u"].shape[0]):  # every recorded step
+        assert np.array_equal(one["u"][k], two["u"][k]), f"u differs at output {k}"
+        assert np.array_equal(one["v"][k], two["v"][k]), f"v differs at output {k}"
+    e1, e2 = one["energies"], two["energies"]
+    scale = np.abs(e1[:, :5]).max()
+    assert np.abs(e2[:, :5] - e1[:, :5]).max() <= 1e-12 * scale  # sums in another order: round-off
+    assert two["halo"].min() > 0  # the two ranks did exchange
+    return one, two
+
+
+def test_particle_rod_on_two_ranks_is_bitwise_one_rank(tmp_path):
+    """The default rod, cut 5 cm from its loaded end so the pulse crosses the cut early."""
+    _compare(tmp_path, ROD, "--slab=z:0.45", "time.end=8e-5", "time.output_interval=4e-6")
+
+
+def _breaking_rod(tmp_path) -> Path:
+    """The rod with a softening bond law (a random strength field) pulled by the pulse: bonds
+    break near the loaded end, across the cut."""
+    text = ROD.read_text()
+    law = 'law = "linear_elastic"\nstiffness = { multiple_of_E = 100.0, per_length = 1.0e-3 }'
+    assert law in text
+    text = text.replace(law, (
+        'law = "bilinear"\nstiffness = { multiple_of_E = 100.0, per_length = 1.0e-3 }\n'
+        'strength_normal = { distribution = "normal", mean = 3.0e5, std = 5.0e4, seed = 3 }\n'
+        'strength_shear = 3.0e5\nG_Ic = 1.0\nG_IIc = 1.0\nbk_eta = 2.0\n\n'
+        '[failure]\ncriterion = "damage_reaches_one"'), 1)
+    text = text.replace("direction = [0.0, 0.0, -1.0]", "direction = [0.0, 0.0, 1.0]", 1)
+    path = tmp_path / "breaking_rod.toml"
+    path.write_text(text)
+    return path
+
+
+def test_bonds_deleted_across_the_cut_are_deleted_on_both_ranks_and_logged_once(tmp_path):
+    import gdem_fracture as gf
+
+    path = _breaking_rod(tmp_path)
+    one, two = _compare(tmp_path, path, "--slab=z:0.4975", "time.end=7e-5", "time.output_interval=2e-6")
+    d1, d2 = one["deletions"], two["deletions"]
+    assert d1.shape[0] >= 5
+    np.testing.assert_array_equal(d2, d1)  # the same bonds at the same times, each once
+    mesh = gf.Simulation.from_toml(path).build().mesh
+    rank = mesh.points[mesh.tets].mean(axis=1)[:, 2] > 0.4975
+    crossing = rank[d1[:, 5].astype(int)] != rank[d1[:, 6].astype(int)]
+    assert crossing.sum() >= 3  # bonds between the ranks broke (measured: 9 of 13)
+
+
+@pytest.mark.parametrize("kinematics", ["corotational", "small_strain"])
+def test_continuum_rod_on_two_metis_ranks_is_bitwise_one_rank(tmp_path, kinematics):
+    """Shared nodes: each rank holds every tet around the nodes it owns (METIS parts)."""
+    _compare(tmp_path, ROD, "model.kind=continuum", f"model.kinematics={kinematics}", "time.end=2.5e-4",
+             "time.output_interval=1e-5")
+
+
+def test_gdem_run_under_mpiexec_writes_one_result(tmp_path):
+    """`mpiexec -n 2 gdem run`: one output folder (rank 0), the serial files; its series equal a
+    one-process run's (there the fused step: the same steps to round-off)."""
+    import gdem_fracture as gf
+
+    gdem = str(Path(sys.executable).parent / "gdem")
+    args = ["--set", "time.end=6e-5", "--set", "output.plots=false", "--set", "output.field_interval=3e-5",
+            "--no-progress"]
+    p = _mpi(2, gdem, "run", str(ROD), "--out", str(tmp_path / "two"), *args)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "2 ranks" in p.stdout and p.stdout.count("finished:") == 1  # rank 0 reports, once
+    s = subprocess.run([gdem, "run", str(ROD), "--out", str(tmp_path / "one"), *args], capture_output=True,
+                       text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert s.returncode == 0, s.stderr[-3000:]
+    two, one = gf.Results.open(tmp_path / "two"), gf.Results.open(tmp_path / "one")
+    summary = json.loads((tmp_path / "two" / "summary.json").read_text())
+    assert summary["ranks"] == 2 and len(summary["halo_bytes_per_step"]) == 2 and summary["status"] == "finished"
+    for name in ("kinetic", "tet_strain", "bond", "external_work"):
+        x, y = one.series[name], two.series[name]
+        assert np.abs(y - x).max() <= 1e-9 * np.abs(x).max(), name
+    assert (tmp_path / "two" / "fields.xdmf").exists()
+    np.testing.assert_allclose(two.fields(-1).displacement, one.fields(-1).displacement, rtol=0,
+                               atol=1e-9 * np.abs(one.fields(-1).displacement).max())
+
+
+def test_a_rank_that_dies_takes_the_run_down(tmp_path):
+    """kill -9 one rank: mpiexec ends the other and exits non-zero (no hang)."""
+    gdem = str(Path(sys.executable).parent / "gdem")
+    out = tmp_path / "killed"
+    p = subprocess.Popen([MPIEXEC, "-n", "2", gdem, "run", str(ROD), "--out", str(out), "--no-progress",
+                          "--set", "output.plots=false"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=ENV, cwd=ROOT)
+    try:
+        deadline = time.monotonic() + 300
+        victim = None
+        while time.monotonic() < deadline and p.poll() is None:
+            # both ranks are stepping once the first record is on disk
+            if (out / "results.h5").exists():
+                ps = subprocess.run(["pgrep", "-f", f"gdem run {ROD} --out {out}"], capture_output=True, text=True)
+                pids = [int(x) for x in ps.stdout.split() if int(x) != p.pid]
+                ranks = [q for q in pids if "hydra" not in Path(f"/proc/{q}/cmdline").read_text(errors="ignore")]
+                if len(ranks) >= 2:
+                    victim = max(ranks)
+                    os.kill(victim, signal.SIGKILL)
+                    break
+            time.sleep(0.5)
+        assert victim is not None, "the ranks were not seen running"
+        rc = p.wait(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert rc != 0
