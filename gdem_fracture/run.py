@@ -154,6 +154,7 @@ class Run:
         self.ckpt, self.progress, self.stop_after_outputs = checkpoint, progress, stop_after_outputs
         self.log = log or (lambda *a: None)
         self.status, self.error = "running", None
+        self.mode_note = ""  # after "<kind> mode" in the log (a distributed run: its ranks)
 
     def go(self) -> dict:
         if self.ckpt is None:  # what a run interrupted before its first checkpoint restarts from
@@ -226,30 +227,7 @@ class Run:
     def open_outputs(self):
         """The recorders, results.h5 and the integrator (restored from the checkpoint if any)."""
         sc, system, spec = self.scenario, self.system, self.scenario.output
-        self.sections = SectionRecorder(spec.sections, spec.section_axis)
-        self.series_recorders = [ReactionRecorder(self.velocities), GaugeRecorder(spec.gauges),
-                                 DampingRecorder(), *self.user_recorders]
-        taken = [r.name for r in self.series_recorders]
-        for r in self.user_recorders:
-            if not r.name or taken.count(r.name) > 1 or r.name in ("time", "momentum", "impulse") + ENERGY_NAMES:
-                raise InputError(f"recorder {type(r).__name__} has the name {r.name!r}, empty or already taken",
-                                 "give each recorder its own name")
-        self.sections.prepare(system)
-        extras = {r.name: (r.prepare(system), r.units) for r in self.series_recorders}
-        self.t_setup = time.perf_counter() - self.t_wall0
-        q = self.model.quality
-        self.log(f"{sc.name}: {system.n_tets} tets, {system.n_bonds} bonds, {system.kind} mode; "
-                 f"mesh quality min {q['min']:.3f} (tet {q['worst_tet']}), mean {q['mean']:.3f}")
-        if getattr(system, "never_fails", False):
-            self.log(f"  bond law '{system.law.name}' never fails: in adaptive mode no face becomes a bond, the mesh "
-                     "stays continuous (the continuum's nodes and step)")
-        self.log(f"  {StableStep(**self.stable_info).describe()}; dt = {self.dt:.4g} s "
-                 f"(safety factor {self.dt / self.stable_info['dt_stable']:.3f})")
-        self.results = ResultsFile(self.out / "results.h5", sc, system, self.sections.positions, spec.section_axis,
-                                   gdem_fracture.__version__, extras=extras)
-        for r in self.series_recorders:
-            if r.labels():
-                self.results.f[f"series/{r.name}"].attrs["names"] = r.labels()
+        self.open_files()
         from gdem_fracture.damping import settings as damping_settings
 
         self.integ = ExplicitIntegrator(system, self.tractions, self.velocities, self.dt,
@@ -268,6 +246,34 @@ class Run:
             self.elapsed_before = float(self.ckpt["elapsed"])
         every = int(round(spec.field_interval / sc.time.output_interval)) if spec.field_interval > 0 else 0
         self.fields = FieldRecorder(self.out, every, snapshots)
+
+    def open_files(self):
+        """The recorders and results.h5 (a distributed run's rank 0 opens the same)."""
+        sc, system, spec = self.scenario, self.system, self.scenario.output
+        self.sections = SectionRecorder(spec.sections, spec.section_axis)
+        self.series_recorders = [ReactionRecorder(self.velocities), GaugeRecorder(spec.gauges),
+                                 DampingRecorder(), *self.user_recorders]
+        taken = [r.name for r in self.series_recorders]
+        for r in self.user_recorders:
+            if not r.name or taken.count(r.name) > 1 or r.name in ("time", "momentum", "impulse") + ENERGY_NAMES:
+                raise InputError(f"recorder {type(r).__name__} has the name {r.name!r}, empty or already taken",
+                                 "give each recorder its own name")
+        self.sections.prepare(system)
+        extras = {r.name: (r.prepare(system), r.units) for r in self.series_recorders}
+        self.t_setup = time.perf_counter() - self.t_wall0
+        q = self.model.quality
+        self.log(f"{sc.name}: {system.n_tets} tets, {system.n_bonds} bonds, {system.kind} mode{self.mode_note}; "
+                 f"mesh quality min {q['min']:.3f} (tet {q['worst_tet']}), mean {q['mean']:.3f}")
+        if getattr(system, "never_fails", False):
+            self.log(f"  bond law '{system.law.name}' never fails: in adaptive mode no face becomes a bond, the mesh "
+                     "stays continuous (the continuum's nodes and step)")
+        self.log(f"  {StableStep(**self.stable_info).describe()}; dt = {self.dt:.4g} s "
+                 f"(safety factor {self.dt / self.stable_info['dt_stable']:.3f})")
+        self.results = ResultsFile(self.out / "results.h5", sc, system, self.sections.positions, spec.section_axis,
+                                   gdem_fracture.__version__, extras=extras)
+        for r in self.series_recorders:
+            if r.labels():
+                self.results.f[f"series/{r.name}"].attrs["names"] = r.labels()
 
     def record(self):
         """The record stage: the ledger, the sections and every series recorder, one row."""

@@ -192,7 +192,6 @@ class ParticleSystem:
         return max(kn, kt, self.contact_stiffness)
 
     def forces(self, u: np.ndarray, f: np.ndarray, with_energy: bool = False) -> Energies | None:
-        ft = self.assembly.face_table
         g = self.geometry
         energy = np.zeros((4, self.n_tets)) if with_energy else self._no_energy
         element_forces(u, f, g.grad, g.volume, self.lam, self.mu, self.corotational, energy[0], NO_STRESS)

@@ -72,6 +72,7 @@ class DistributedRun(Run):
         super().__init__(scenario, out, guard, **kw)
         self.comm = comm
         self.rank, self.size = comm.Get_rank(), comm.Get_size()
+        self.mode_note = f", {self.size} ranks"
         if self.rank != 0:
             self.log = lambda *a: None
         self._checkpoint_noted = False
@@ -119,46 +120,15 @@ class DistributedRun(Run):
 
         parts = partition_tets(self.system.mesh.tets, self.size) if self.rank == 0 else None
         parts = self.comm.bcast(parts, root=0)
-        self.t_setup = time.perf_counter() - self.t_wall0
         self.rank_run = RankRun(self.comm, self.scenario, self.system, self.tractions, self.velocities,
                                 self.initial, self.dt, parts, log=self.log)
         if self.rank == 0:
-            self._open_files()
+            self.open_files()
         self.integ = GlobalView(self.rank_run, self.system, self.velocities)
         self.k_start, self.elapsed_before = 0, 0.0
         spec = self.scenario.output
         every = int(round(spec.field_interval / self.scenario.time.output_interval)) if spec.field_interval > 0 else 0
         self.fields = FieldRecorder(self.out, every, ())
-
-    def _open_files(self):
-        """What Run.open_outputs opens, without its integrator."""
-        import gdem_fracture
-        from gdem_fracture.errors import InputError
-        from gdem_fracture.output.results_file import ENERGY_NAMES, ResultsFile
-        from gdem_fracture.recording import DampingRecorder, GaugeRecorder, ReactionRecorder, SectionRecorder
-        from gdem_fracture.stable_dt import StableStep
-
-        sc, system, spec = self.scenario, self.system, self.scenario.output
-        self.sections = SectionRecorder(spec.sections, spec.section_axis)
-        self.series_recorders = [ReactionRecorder(self.velocities), GaugeRecorder(spec.gauges),
-                                 DampingRecorder(), *self.user_recorders]
-        taken = [r.name for r in self.series_recorders]
-        for r in self.user_recorders:
-            if not r.name or taken.count(r.name) > 1 or r.name in ("time", "momentum", "impulse") + ENERGY_NAMES:
-                raise InputError(f"recorder {type(r).__name__} has the name {r.name!r}, empty or already taken",
-                                 "give each recorder its own name")
-        self.sections.prepare(system)
-        extras = {r.name: (r.prepare(system), r.units) for r in self.series_recorders}
-        q = self.model.quality
-        self.log(f"{sc.name}: {system.n_tets} tets, {system.n_bonds} bonds, {system.kind} mode, {self.size} ranks; "
-                 f"mesh quality min {q['min']:.3f} (tet {q['worst_tet']}), mean {q['mean']:.3f}")
-        self.log(f"  {StableStep(**self.stable_info).describe()}; dt = {self.dt:.4g} s "
-                 f"(safety factor {self.dt / self.stable_info['dt_stable']:.3f})")
-        self.results = ResultsFile(self.out / "results.h5", sc, system, self.sections.positions, spec.section_axis,
-                                   gdem_fracture.__version__, extras=extras)
-        for r in self.series_recorders:
-            if r.labels():
-                self.results.f[f"series/{r.name}"].attrs["names"] = r.labels()
 
     def record(self):
         """Collective: the summed ledger and the gathered state; rank 0 records them."""

@@ -400,19 +400,9 @@ def _face_process_zone(system, fs: dict | None, G_c: float, geom: dict, on: np.n
     y = system.face_centroid[:, 1]
     order = np.argsort(y[on], kind="stable")
     yl, fl = y[on][order], frac[on][order]
-    soft = yl[fl > 0.01]
-    tot = float(energy.sum())
     sep = on & (fs["damage"] >= 1.0).all(axis=0) if fs["damage"] is not None else np.zeros(on.shape, bool)
-    return {
-        "process_zone_time_s": fs["time"],
-        "ligament_profile": {"y": yl.tolist(), "dissipated_fraction": fl.tolist()},
-        "most_damaged_ligament_bond_height_m": float(yl[np.argmax(fl)] - a) if yl.size else math.nan,
-        "softening_front_m": float(soft.max() - a) if soft.size else 0.0,
-        "ligament_energy_share": float(energy[on].sum() / tot) if tot > 0 else math.nan,
-        "damage_decreases_up_the_ligament": bool(np.all(np.diff(
-            np.maximum.accumulate(fl[::-1])[::-1]) <= 1e-12)) if fl.size else False,
-        "separated_crack_length_final_m": float(y[sep].max() - a) if sep.any() else 0.0,
-    }
+    return dict(_ligament_profile(fs["time"], yl, fl, a, float(energy[on].sum()), float(energy.sum())),
+                separated_crack_length_final_m=float(y[sep].max() - a) if sep.any() else 0.0)
 
 
 # ============================================================================ energies from the log
@@ -567,14 +557,20 @@ def _process_zone(data, system, law, G_c: float, geom) -> dict:
     yl, fl = c[1, lig], frac[lig]
     order = np.argsort(yl)
     yl, fl = yl[order], fl[order]
+    return _ligament_profile(ck["time"], yl, fl, a, float(energy[lig].sum()), float(energy.sum()))
+
+
+def _ligament_profile(time_s, yl, fl, a, on_ligament: float, total: float) -> dict:
+    """The process-zone keys from the ligament's bonds or faces: heights ``yl`` (ascending) and
+    their dissipated fraction of G_c ``fl``, the notch depth ``a``, the energy dissipated on the
+    ligament and in all (J)."""
     soft = yl[fl > 0.01]
-    tot = float(energy.sum())
     return {
-        "process_zone_time_s": ck["time"],
+        "process_zone_time_s": time_s,
         "ligament_profile": {"y": yl.tolist(), "dissipated_fraction": fl.tolist()},
         "most_damaged_ligament_bond_height_m": float(yl[np.argmax(fl)] - a) if yl.size else math.nan,
         "softening_front_m": float(soft.max() - a) if soft.size else 0.0,
-        "ligament_energy_share": float(energy[lig].sum() / tot) if tot > 0 else math.nan,
+        "ligament_energy_share": on_ligament / total if total > 0 else math.nan,
         "damage_decreases_up_the_ligament": bool(np.all(np.diff(
             np.maximum.accumulate(fl[::-1])[::-1]) <= 1e-12)) if fl.size else False,
     }
