@@ -27,7 +27,9 @@ DAMPING_SCALARS = ("kinetic_ke_last", "kinetic_ke_before", "kinetic_resets")  # 
 
 
 def write_checkpoint(out: Path, *, scenario, dt: float, stable: dict, integ, k_out: int, buffers: dict,
-                     snapshots: list, elapsed: float, mesh_fingerprint: str = "") -> Path:
+                     snapshots: list, elapsed: float, mesh_fingerprint: str = "", extra: dict | None = None) -> Path:
+    """``extra``: more arrays by path (a distributed run's ``parallel/...``: its ranks' own ledgers
+    and the partition), read back into ``data[<first path part>]``."""
     path = Path(out) / NAME
     tmp = path.with_name(NAME + ".tmp")
     s, led = integ.state, integ.ledger
@@ -61,6 +63,8 @@ def write_checkpoint(out: Path, *, scenario, dt: float, stable: dict, integ, k_o
             if integ.deletions else np.zeros((0, 0))
         for name, values in buffers.items():
             f[f"buffers/{name}"] = np.asarray(values)
+        for name, values in (extra or {}).items():
+            f[name] = np.asarray(values)
         f.flush()
         os.fsync(f.id.get_vfd_handle())
     os.replace(tmp, path)
@@ -82,6 +86,8 @@ def read_checkpoint(out: Path) -> dict:
             data["history"] = {k: f[f"history/{k}"][...] for k in f["history"]} if "history" in f else {}
             data["deletions"] = f["deletions"][...]
             data["buffers"] = {k: f[f"buffers/{k}"][...] for k in f["buffers"]}
+            if "parallel" in f:  # written by a distributed run (gdem_fracture.parallel)
+                data["parallel"] = {k: f[f"parallel/{k}"][...] for k in f["parallel"]}
     except OSError as exc:
         raise InputError(f"the checkpoint {path} cannot be read ({exc})", "rerun the scenario from the start") from None
     data["scenario_document"] = json.loads(data["scenario_document"])

@@ -149,3 +149,72 @@ def test_a_rank_that_dies_takes_the_run_down(tmp_path):
         if p.poll() is None:
             p.kill()
     assert rc != 0
+
+
+def _gdem_mpi(n: int, *args, **kw):
+    gdem = str(Path(sys.executable).parent / "gdem")
+    return [MPIEXEC, "-n", str(n), gdem, *args]
+
+
+def _same_run(a, b) -> None:
+    for name in ("time", "kinetic", "tet_strain", "bond", "dissipated", "external_work"):
+        np.testing.assert_array_equal(b.series[name], a.series[name], err_msg=name)
+    np.testing.assert_array_equal(b.fields(-1).displacement, a.fields(-1).displacement)
+    np.testing.assert_array_equal(b.fields(-1).velocity, a.fields(-1).velocity)
+
+
+def test_a_killed_two_rank_run_resumes_bitwise(tmp_path):
+    """The breaking rod on 2 ranks, checkpointing at every output step: kill -9 the whole run
+    mid-way, `mpiexec -n 2 gdem run --resume`, and every series and the last fields equal the
+    uninterrupted 2-rank run's bit for bit (deletions before and after the kill included)."""
+    import gdem_fracture as gf
+
+    path = _breaking_rod(tmp_path)
+    opts = ["--no-progress", "--set", "output.plots=false", "--set", "output.field_interval=1e-5", "--set",
+            "output.checkpoint_interval=1e-6", "--set", "time.end=7e-5"]
+    whole = subprocess.run(_gdem_mpi(2, "run", str(path), "--out", str(tmp_path / "whole"), *opts),
+                           capture_output=True, text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert whole.returncode == 0, whole.stderr[-3000:]
+    out = tmp_path / "killed"
+    p = subprocess.Popen(_gdem_mpi(2, "run", str(path), "--out", str(out), *opts), stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, env=ENV, cwd=ROOT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and p.poll() is None:
+            if (out / "checkpoint.h5").exists():
+                try:
+                    import h5py
+
+                    with h5py.File(out / "checkpoint.h5", "r", locking=False) as f:
+                        t = float(f.attrs["time"])
+                except OSError:
+                    t = 0.0
+                if t >= 3.0e-5:  # a third of the way, before the first deletions (3.7e-5 s)
+                    os.killpg(p.pid, signal.SIGKILL)
+                    break
+            time.sleep(0.05)
+        p.wait(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode != 0, "the run finished before it was killed: nothing was tested"
+    r = subprocess.run(_gdem_mpi(2, "run", "--resume", str(out), "--no-progress"), capture_output=True, text=True,
+                       env=ENV, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    a, b = gf.Results.open(tmp_path / "whole"), gf.Results.open(out)
+    _same_run(a, b)
+    assert b.summary["resumed"] and b.summary["n_bonds_deleted"] == a.summary["n_bonds_deleted"] >= 5
+
+
+def test_a_resume_on_another_number_of_ranks_is_refused(tmp_path):
+    path = _breaking_rod(tmp_path)
+    out = tmp_path / "run"
+    opts = ["--no-progress", "--set", "output.plots=false", "--set", "output.checkpoint_interval=1e-6",
+            "--set", "time.end=1e-5"]
+    done = subprocess.run(_gdem_mpi(2, "run", str(path), "--out", str(out), *opts), capture_output=True, text=True,
+                          env=ENV, timeout=600, cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-3000:]
+    r = subprocess.run(_gdem_mpi(3, "run", "--resume", str(out), "--set", "time.end=2e-5", "--no-progress"),
+                       capture_output=True, text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert r.returncode == 2, r.stderr[-3000:]
+    assert "written by 2 ranks" in r.stderr and "Traceback" not in r.stderr

@@ -177,3 +177,56 @@ def build_domain(system, parts: np.ndarray, rank: int, size: int) -> Domain:
     if system.kind == "continuum":
         return continuum_domain(system, parts, rank, size)
     raise NotImplementedError(f"{system.kind} mode does not run on several ranks yet (particles and continuum do)")
+
+
+# ---------------------------------------------------------------- checkpoints
+def own_history(domain: Domain) -> dict:
+    """What this rank contributes to the global system's history (a checkpoint): per bond the law
+    state and the active flag of the bonds whose owner tet it owns (global bond ids), per tet the
+    bond and contact coefficients of its own tets (global tet ids). Empty for the continuum."""
+    if domain.kind != "particles":
+        return {}
+    sy = domain.system
+    owner = np.asarray(sy.assembly.bonds.tets[:, 0], dtype=np.int64)
+    mine = domain.own_tet[owner]
+    h = sy.history()
+    out = {"bonds": domain.bonds[mine], "active": h["active"][mine], "tets": domain.tets[domain.own_tet],
+           "bond_coef": h["bond_coef"][:, domain.own_tet]}
+    if h["law_state"].shape[0]:
+        out["law_state"] = h["law_state"][:, :, mine]
+    if h["contact"].shape[1]:
+        out["contact"] = h["contact"][:, domain.own_tet]
+    return out
+
+
+def global_history(system, pieces: list[dict]) -> dict:
+    """The global system's history from every rank's ``own_history`` (each bond and tet once)."""
+    h = {k: np.array(v, copy=True) for k, v in system.history().items()}
+    for p in pieces:
+        if not p:
+            continue
+        h["active"][p["bonds"]] = p["active"]
+        h["bond_coef"][:, p["tets"]] = p["bond_coef"]
+        if "law_state" in p:
+            h["law_state"][:, :, p["bonds"]] = p["law_state"]
+        if "contact" in p:
+            h["contact"][:, p["tets"]] = p["contact"]
+    return h
+
+
+def restore_domain_history(domain: Domain, history: dict) -> None:
+    """Put the global history (a checkpoint's) into this rank's system: its bonds' law state and
+    flags, its tets' bond and contact coefficients where the face has its partner on this rank
+    (a ghost's faces towards tets this rank does not hold keep their zero)."""
+    if domain.kind != "particles" or not history:
+        return
+    sy = domain.system
+    mine = sy.history()
+    paired = (mine["bond_coef"] != 0.0) | (mine["contact"] != 0.0 if mine["contact"].shape[1] else False)
+    local = {"active": history["active"][domain.bonds],
+             "bond_coef": np.where(paired, history["bond_coef"][:, domain.tets], 0.0),
+             "law_state": history["law_state"][:, :, domain.bonds] if mine["law_state"].shape[0]
+             else mine["law_state"],
+             "contact": np.where(paired, history["contact"][:, domain.tets], 0.0) if mine["contact"].shape[1]
+             else mine["contact"]}
+    sy.restore_history(local)

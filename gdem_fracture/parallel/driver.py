@@ -261,6 +261,51 @@ class RankRun:
                 o[:, nodes] = x
         return out
 
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_pieces(self):
+        """Collective: on rank 0, (u, v, f of every node, the global system's history, every rank's
+        own ledger (ranks, n) in LEDGER_SCALARS order + impulse + momentum, the deletion rows);
+        None elsewhere. A checkpoint of the whole run in the serial format, plus the ranks' own
+        ledgers (their sums continue bit for bit after a resume on the same number of ranks)."""
+        from gdem_fracture.checkpoint import LEDGER_SCALARS
+        from gdem_fracture.parallel.domain import global_history, own_history
+
+        led = self.integ.ledger
+        vec = np.array([getattr(led, n) for n in LEDGER_SCALARS] + [*led.impulse, *led.momentum])
+        state = self.gather_state(with_forces=True)
+        pieces = self.comm.gather((own_history(self.domain), vec), root=0)
+        rows = self.deletions()
+        if self.rank != 0:
+            return None
+        return state, global_history(self.global_system, [p for p, _ in pieces]), np.array([v for _, v in pieces]), rows
+
+    def restore(self, data: dict) -> None:
+        """Continue from a checkpoint of a run on the same number of ranks (``data``: read_checkpoint's)."""
+        from gdem_fracture.checkpoint import LEDGER_SCALARS
+        from gdem_fracture.errors import InputError
+        from gdem_fracture.parallel.domain import restore_domain_history
+
+        par = data.get("parallel")
+        if par is None or int(par["ledgers"].shape[0]) != self.size:
+            raise InputError(f"the checkpoint was not written by {self.size} ranks", "resume on the same number")
+        d, integ = self.domain, self.integ
+        self.global_system.restore_history(data["history"])
+        restore_domain_history(d, data["history"])
+        s = integ.state
+        for name, arr in (("u", s.u), ("v", s.v), ("f", s.f)):
+            arr[...] = data[name][:, d.node]
+        s.time, s.step = float(data["time"]), int(data["step"])
+        vec = par["ledgers"][self.rank]
+        k = len(LEDGER_SCALARS)
+        for i, name in enumerate(LEDGER_SCALARS):
+            setattr(integ.ledger, name, float(vec[i]))
+        integ.ledger.impulse, integ.ledger.momentum = vec[k:k + 3].copy(), vec[k + 3:k + 6].copy()
+        integ.deletions = [tuple(r) for r in data["deletions"]] if self.rank == 0 else []
+        self._violations, self._first_violation = int(data["guard_violations"]), float(data["guard_last"])
+        self._largest = float(data.get("ledger_largest", 0.0))
+        for j, tr in enumerate(integ.tractions):  # the loads' values at the checkpoint time
+            integ._amp[j] = float(tr.time_function(np.array([s.time]))[0])
+
     def deletions(self) -> list[tuple] | None:
         """Every rank's deletion rows (each bond once), by time, on rank 0. Collective."""
         rows = self.comm.gather(self.integ.deletions, root=0)

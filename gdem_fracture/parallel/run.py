@@ -13,9 +13,12 @@ forwards it to every rank) is acted on at the first output step after any rank s
 then end as a serial run does, results kept. Any other error on one rank prints one line naming
 the rank and aborts the whole run (``MPI_Abort``: no rank is left waiting) with its exit code.
 
-Not yet on several ranks: checkpoints and ``--resume``, the fused step, local/stiffness/kinetic
-damping, general contact, the adaptive mode (each refused with one line, or for checkpoints a
-note).
+Checkpoints are the serial format, written by rank 0 from every rank's part (the whole state,
+the global bond history), plus each rank's own ledger and the partition (``parallel/``), so
+``mpiexec -n N gdem run --resume DIR`` on the same N continues bit for bit; another N is refused.
+
+Not yet on several ranks: the fused step, local/stiffness/kinetic damping, general contact, the
+adaptive mode (each refused with one line).
 """
 from __future__ import annotations
 
@@ -65,6 +68,32 @@ class GlobalView:
         return self.ledger
 
 
+class _CheckpointView:
+    """What write_checkpoint reads of an integrator, for the whole run (rank 0)."""
+
+    def __init__(self, view, u, v, f, history, ledgers, rows, rank_run):
+        from gdem_fracture.checkpoint import LEDGER_SCALARS
+
+        self.state = State(u, v, f, view.state.time, view.state.step)
+        total = ledgers.sum(axis=0)
+        k = len(LEDGER_SCALARS)
+        self.ledger = Ledger(**{n: float(total[i]) for i, n in enumerate(LEDGER_SCALARS) if n != "largest"})
+        self.ledger.largest = rank_run._largest
+        self.ledger.impulse, self.ledger.momentum = total[k:k + 3], total[k + 3:k + 6]
+        self._violations, self._last_violation = rank_run._violations, rank_run._first_violation
+        self._damper = None
+        self.deletions = rows
+        self.system = _History(history, view.system.n_nodes)
+
+
+class _History:
+    def __init__(self, history, n_nodes):
+        self._h, self.n_nodes = history, n_nodes
+
+    def history(self):
+        return self._h
+
+
 class DistributedRun(Run):
     """A :class:`~gdem_fracture.run.Run` whose steps are taken by the ranks of ``comm``."""
 
@@ -75,7 +104,6 @@ class DistributedRun(Run):
         self.mode_note = f", {self.size} ranks"
         if self.rank != 0:
             self.log = lambda *a: None
-        self._checkpoint_noted = False
 
     # ------------------------------------------------------------------ phases
     def go(self) -> dict:
@@ -96,11 +124,9 @@ class DistributedRun(Run):
         self.mass_info = None
         if sc.time.mass_scaling_dt:
             self.mass_info = mass_scaling(self.system, sc.time.mass_scaling_dt, sc.time.safety_factor)
-        if self.ckpt is not None:
-            from gdem_fracture.errors import InputError
-
-            raise InputError("--resume does not run on several ranks yet (distributed runs write no checkpoint)",
-                             "resume it on one process, or start the run again")
+        if self.ckpt is not None:  # a resume: the checkpoint's step
+            self.dt, self.stable_info = float(self.ckpt["dt"]), self.ckpt["stable"]
+            return
         chosen = None
         if self.rank == 0:
             from gdem_fracture.plausibility import check_plausible
@@ -118,17 +144,40 @@ class DistributedRun(Run):
         from gdem_fracture.parallel.partition import partition_tets
         from gdem_fracture.recording import FieldRecorder
 
-        parts = partition_tets(self.system.mesh.tets, self.size) if self.rank == 0 else None
-        parts = self.comm.bcast(parts, root=0)
+        ck = self.ckpt
+        if ck is not None:  # a resume: the checkpoint's ranks and partition
+            from gdem_fracture.errors import InputError
+
+            par = ck.get("parallel")
+            written = int(par["ledgers"].shape[0]) if par is not None else 1
+            if written != self.size:
+                by = f"{written} ranks" if par is not None else "one process"
+                again = f"mpiexec -n {written} gdem run --resume DIR" if par is not None else "gdem run --resume DIR"
+                raise InputError(f"the checkpoint was written by {by}, this run has {self.size} ranks",
+                                 f"resume on the same number: {again}")
+            parts = par["parts"]
+        else:
+            parts = partition_tets(self.system.mesh.tets, self.size) if self.rank == 0 else None
+            parts = self.comm.bcast(parts, root=0)
+        self.parts = np.asarray(parts, dtype=np.int64)
         self.rank_run = RankRun(self.comm, self.scenario, self.system, self.tractions, self.velocities,
-                                self.initial, self.dt, parts, log=self.log)
+                                None if ck is not None else self.initial, self.dt, self.parts, log=self.log)
         if self.rank == 0:
             self.open_files()
         self.integ = GlobalView(self.rank_run, self.system, self.velocities)
         self.k_start, self.elapsed_before = 0, 0.0
+        snapshots = ()
+        if ck is not None:
+            self.rank_run.restore(ck)
+            if self.rank == 0:
+                self.results.replay(ck["buffers"])
+                self.integ.deletions = list(self.rank_run.integ.deletions)
+            snapshots = ck["snapshots"]
+            self.k_start = int(round(float(ck["time"]) / self.scenario.time.output_interval))
+            self.elapsed_before = float(ck["elapsed"])
         spec = self.scenario.output
         every = int(round(spec.field_interval / self.scenario.time.output_interval)) if spec.field_interval > 0 else 0
-        self.fields = FieldRecorder(self.out, every, ())
+        self.fields = FieldRecorder(self.out, every, snapshots)
 
     def record(self):
         """Collective: the summed ledger and the gathered state; rank 0 records them."""
@@ -145,9 +194,28 @@ class DistributedRun(Run):
         self.results.append(local.time, led, sec_v, sec_u, {r.name: r.sample(view) for r in self.series_recorders})
 
     def save_checkpoint(self, k: int):
-        if not self._checkpoint_noted:
-            self.log("  note: distributed runs write no checkpoint yet (results.h5 is kept at every output step)")
-            self._checkpoint_noted = True
+        """Collective: the whole run's checkpoint in the serial format (rank 0 writes it), plus
+        ``parallel/ledgers`` (each rank's own ledger) and ``parallel/parts`` (the partition)."""
+        from gdem_fracture.checkpoint import write_checkpoint
+
+        rr = self.rank_run
+        pieces = rr.checkpoint_pieces()
+        if self.rank != 0:
+            return
+        (u, v, f), history, ledgers, rows = pieces
+        view = _CheckpointView(self.integ, u, v, f, history, ledgers, rows, rr)
+        self.results.flush()
+        write_checkpoint(self.out, scenario=self.scenario, dt=self.dt, stable=self.stable_info, integ=view,
+                         k_out=k, buffers=self.results.buffers, snapshots=self.fields.snapshots,
+                         elapsed=self.elapsed_before + time.perf_counter() - self.t_wall0,
+                         mesh_fingerprint=self.mesh_fingerprint,
+                         extra={"parallel/ledgers": ledgers, "parallel/parts": self.parts})
+
+    def _checkpoint_due(self, last: float) -> bool:
+        """Collective: rank 0's clock decides (every rank writes its part at the same step)."""
+        every = self.scenario.output.checkpoint_interval
+        due = every > 0 and time.monotonic() - last >= every if self.rank == 0 else None
+        return bool(self.comm.bcast(due, root=0))
 
     def _stop_signal(self) -> int | None:
         """Collective: the signal any rank received (None: none did)."""
@@ -162,24 +230,36 @@ class DistributedRun(Run):
         sc, guard = self.scenario, self.guard
         n_out = int(round(sc.time.end / sc.time.output_interval))
         self.t_loop0 = time.perf_counter()
+        last_checkpoint = time.monotonic()
+        k_done = self.k_start
         try:
-            with guard.critical():
-                self.record()
-            for k in range(1, n_out + 1):
+            if self.ckpt is None:
+                with guard.critical():
+                    self.record()
+            for k in range(self.k_start + 1, n_out + 1):
                 with guard.critical():
                     self.rank_run.advance_to(k * sc.time.output_interval)
                     self.record()
                     if self.rank == 0 and self.fields.due(k):
                         self.fields.write(self.integ)
                         self.results.flush()
+                    k_done = k
+                    if self._checkpoint_due(last_checkpoint):
+                        self.save_checkpoint(k)
+                        last_checkpoint = time.monotonic()
                 signum = self._stop_signal()
                 if signum is not None:
                     raise RunInterrupted(signum, fix=resume_fix(self.out))
             self.status = "finished"
+            if sc.output.checkpoint_interval > 0:  # the end state (the fracture report reads it)
+                with guard.critical():
+                    self.save_checkpoint(n_out)
         except UnstableRunError as exc:
             self.status, self.error = "unstable", exc
         except RunInterrupted as exc:
             self.status, self.error = "interrupted", exc
+            with guard.critical():
+                self.save_checkpoint(k_done)  # --resume continues from the last complete output step
         self.t_loop = time.perf_counter() - self.t_loop0
         # the deletion rows of every rank, each bond once (collective)
         rows = self.rank_run.deletions()
@@ -234,10 +314,17 @@ def execute_distributed(scenario, out, *, comm=None, progress=None, log=print, o
         if rank == 0:
             raise  # reported once, by rank 0 (the command line prints its one line)
         sys.exit(exc.exit_code)
-    except BaseException as exc:  # one rank only: take the run down, nobody waits
+    except BaseException as exc:  # maybe one rank only: take the run down, nobody waits
         err = as_gdem_error(exc)
-        text = err.one_line() if err is not None else f"{type(exc).__name__}: {exc}"
-        print(f"gdem: error on rank {rank} of {comm.Get_size()}: {text}", file=sys.stderr, flush=True)
         code = err.exit_code if err is not None else 1
+        if rank == 0:
+            log_error = err.one_line() if err is not None else f"{type(exc).__name__}: {exc}"
+            print(f"gdem: error: {log_error}", file=sys.stderr, flush=True)
+        else:
+            if isinstance(err, InputError):
+                # bad input fails on every rank alike: let rank 0 say it (one line) and end the run
+                time.sleep(2.0)
+            text = err.one_line() if err is not None else f"{type(exc).__name__}: {exc}"
+            print(f"gdem: error on rank {rank} of {comm.Get_size()}: {text}", file=sys.stderr, flush=True)
         comm.Abort(code)
-        raise
+        os._exit(code)  # MPI_Abort may return before the launcher ends this process
