@@ -90,6 +90,9 @@ def main(argv=None):
     ap.add_argument("--element-size", type=float, default=0.0014)
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--measured", type=Path, default=None,
+                    help="write the 1- and 2-rank figures for the cost model (python -m gdem_fracture.parallel.cost_model "
+                         "--measured PATH)")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
@@ -120,6 +123,16 @@ def main(argv=None):
         print(line)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2) + "\n")
+    if args.measured:  # the cost model's input (gdem_fracture.parallel.cost_model.model_from_measured)
+        one, two = rows[2], rows[3]
+        measured = {"one_rank": [{"step_seconds": one["step_us"] * 1e-6, "tets": one["tets"]}],
+                    "multi_rank": [{"step_seconds": two["step_us"] * 1e-6, "ranks": 2,
+                                    "tets_max": max(q["own_tets"] for q in two["ranks"]),
+                                    "halo_bytes_max": max(q["halo_bytes_per_step"] for q in two["ranks"]),
+                                    "neighbours_max": 1}],
+                    "source": f"python benchmarks/mpi_scaling.py --element-size {args.element_size} --steps {args.steps}",
+                    "load_average": os.getloadavg()[0]}
+        args.measured.write_text(json.dumps(measured, indent=2) + "\n")
 
 
 if __name__ == "__main__":

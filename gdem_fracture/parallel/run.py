@@ -44,6 +44,14 @@ def world_size() -> int:
     return 1
 
 
+def local_ranks() -> int:
+    """The ranks on this machine (the launcher's environment; the world size if it says nothing)."""
+    for key in ("MPI_LOCALNRANKS", "OMPI_COMM_WORLD_LOCAL_SIZE", "PMIX_LOCAL_SIZE", "SLURM_NTASKS_PER_NODE"):
+        if os.environ.get(key, "").isdigit():
+            return int(os.environ[key])
+    return world_size()
+
+
 class GlobalView:
     """The whole run as the recorders and the summary read it, on rank 0: the state gathered from
     every rank, the summed ledger, the global system and loads; anything else is rank 0's
@@ -115,6 +123,17 @@ class DistributedRun(Run):
         self.open_outputs()
         self.step_outputs()
         return self.finish()
+
+    def build(self):
+        """The serial build on every rank; then each rank's share of the cores: the threads a
+        one-process run would take, divided among the ranks on this machine."""
+        import numba
+
+        super().build()
+        local = local_ranks()
+        if local > 1 and "GDEM_NUM_THREADS" not in os.environ:
+            self.n_threads = max(1, self.n_threads // local)
+            numba.set_num_threads(self.n_threads)
 
     def choose_step(self):
         """Mass scaling on every rank (the same masses); the step from rank 0, broadcast."""
