@@ -97,7 +97,7 @@ BRANCH_PERSIST = 2        # ... a front count must hold over this many shells
 MIN_FRONT_FACES = 2       # ... a front holds at least this many faces of its shell
 MAX_LISTED = 50           # cracks listed in the summary (the largest ones)
 #: mesh generator -> the direction its notch / pre-crack points (where its crack runs)
-NOTCH_DIRECTIONS = {"dcb": (1.0, 0.0, 0.0), "notched_beam": (0.0, 1.0, 0.0)}
+NOTCH_DIRECTIONS = {"dcb": (1.0, 0.0, 0.0), "notched_beam": (0.0, 1.0, 0.0), "notched_plate": (1.0, 0.0, 0.0)}
 _AXES = "xyz"
 _PLANE_OF_NORMAL = {0: "yz", 1: "xz", 2: "xy"}
 

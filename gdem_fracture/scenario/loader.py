@@ -416,6 +416,9 @@ def _parse_mesh(doc: dict, base_dir: Path) -> MeshSpec:
                 args[key] = n.boolean(key)
             elif key.startswith(("layers", "seed")):
                 args[key] = n.integer(key, gt=0 if key.startswith("layers") else -1, example="4")
+            elif key == "jitter":  # a fraction of the local edge length, not a length
+                args[key] = n.number(key, "", ge=0.0, lt=0.5, example="0.25",
+                                     meaning="a fraction of the local edge length, 0 <= jitter < 0.5")
             else:
                 args[key] = n.number(key, "m", gt=0.0, example="0.01")
         return MeshSpec(generator=generator, builder_args=args,
