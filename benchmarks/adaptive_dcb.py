@@ -27,6 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 import gdem_fracture as gf  # noqa: E402
 from gdem_fracture.reference.fracture import dcb_initiation_load, dcb_load_displacement, fit_power_law  # noqa: E402
+from gdem_fracture.report.fracture import crack_front  # noqa: E402
 
 
 def analyse(path: Path, summary: dict, geo: dict, E: float, G: float) -> dict:
@@ -35,19 +36,9 @@ def analyse(path: Path, summary: dict, geo: dict, E: float, G: float) -> dict:
         t = f["series/time"][...]
         P = f["series/reactions"][:, 0, 1]
         op = f["series/gauges"][:, 0]
-        log = "insertions" if "insertions" in f else "deletions" if "deletions" in f else None
-        if log and f[log + "/time"].shape[0]:
-            tt, xx, yy = f[log + "/time"][...], f[log + "/x"][...], f[log + "/y"][...]
-        else:
-            tt = xx = yy = np.zeros(0)
-    on = np.abs(yy - h) < 1e-6 * L
-    order = np.argsort(tt[on], kind="stable")
-    tt, xx = tt[on][order], xx[on][order]
-    front = np.full(t.shape, a0)
-    if tt.size:
-        run = np.maximum.accumulate(xx)
-        k = np.searchsorted(tt, t, side="right")
-        front = np.where(k > 0, np.maximum(a0, run[np.maximum(k - 1, 0)]), a0)
+        name = "insertions" if "insertions" in f else "deletions" if "deletions" in f else None
+        log = {k: f[name][k][...] for k in ("time", "x", "y")} if name else {}
+    front = crack_front(log, t, a0, h, L)[0]
     Pc = dcb_initiation_load(a0, E, B, h, G)
     ip = int(np.argmax(P))
     out = {"steps": summary["n_steps"], "wall_s": summary["wall_time_s"], "loop_s": summary["loop_time_s"],

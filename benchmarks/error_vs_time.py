@@ -57,7 +57,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import h5py
 import numba
 import numpy as np
 
@@ -72,7 +71,8 @@ from gdem_fracture.reference.fracture import (  # noqa: E402
     fit_power_law,
     petersson_errors,
 )
-from gdem_fracture.report.fracture import gauge, generator_geometry, load_curve, read_run  # noqa: E402
+from gdem_fracture.report.fracture import (crack_front, failure_log, gauge, generator_geometry, load_curve,  # noqa: E402
+                                           read_run)
 
 DOC = ROOT / "docs" / "error-vs-time.md"
 BENCHMARKS = ("rod", "petersson", "dcb")
@@ -165,25 +165,6 @@ def petersson_row_errors(run_dir, summary: dict) -> dict:
     return out
 
 
-def _crack_front(run_dir, t: np.ndarray, a0: float, h: float, L: float) -> np.ndarray:
-    """Crack front a(t) on the DCB mid-plane: the farthest inserted face (adaptive) or deleted bond (particles)."""
-    with h5py.File(Path(run_dir) / "results.h5", "r", locking=False) as f:
-        log = "insertions" if "insertions" in f else "deletions" if "deletions" in f else None
-        if log and f[log + "/time"].shape[0]:
-            tt, xx, yy = f[log + "/time"][...], f[log + "/x"][...], f[log + "/y"][...]
-        else:
-            tt = xx = yy = np.zeros(0)
-    on = np.abs(yy - h) < 1e-6 * max(L, h)
-    order = np.argsort(tt[on], kind="stable")
-    tt, xx = tt[on][order], xx[on][order]
-    front = np.full(t.shape, a0)
-    if tt.size:
-        run = np.maximum.accumulate(xx)
-        k = np.searchsorted(tt, t, side="right")
-        front = np.where(k > 0, np.maximum(a0, run[np.maximum(k - 1, 0)]), a0)
-    return front
-
-
 def dcb_from_results(run_dir, summary: dict | None = None, G_c: float | None = None) -> dict:
     """Peak against corrected beam theory and the propagation exponent, from a run folder's results."""
     data = read_run(run_dir, summary)
@@ -196,7 +177,7 @@ def dcb_from_results(run_dir, summary: dict | None = None, G_c: float | None = N
         bond = doc.get("bond") or {}
         G_c = float(bond.get("G_c", bond.get("G_Ic", math.nan)))
     P, op, t = load_curve(data, "load_top"), gauge(data, "opening"), data["time"]
-    front = _crack_front(run_dir, t, a0, h, L)
+    front = crack_front(failure_log(data), t, a0, h, L)[0]
     Pc = dcb_initiation_load(a0, E, B, h, G_c)
     ip = int(np.argmax(P))
     out = {"peak_load_N": float(P[ip]), "cbt_peak_load_N": float(Pc), "peak_error": float(P[ip] / Pc - 1.0),

@@ -98,9 +98,8 @@ def local_tractions(tractions, g2l: np.ndarray, own_node: np.ndarray) -> list[No
 
 
 def local_velocities(velocities, g2l: np.ndarray, own_node: np.ndarray) -> list[NodalVelocity]:
-    """The prescribed velocities of this rank's own nodes; ghost nodes under a prescribed velocity
-    get it too (they are overwritten by the exchange before they are read, but they then move as
-    their owner's copy does in between)."""
+    """The prescribed velocities of this rank's own nodes (local numbers); a ghost node's
+    displacement is its owner's, received before each force evaluation."""
     out = []
     for bc in velocities:
         loc = g2l[bc.nodes]

@@ -126,6 +126,25 @@ def failure_log(data) -> dict:
     return data["insertions"] if is_adaptive(data) else data["deletions"]
 
 
+def crack_front(log: dict, t: np.ndarray, a0: float, h: float, L: float):
+    """The DCB crack front a(t) at the times ``t`` from a failure log (``failure_log``: the
+    largest x of the deleted bonds / inserted faces on the mid-plane y = h so far, a0 before any);
+    returns (front, order, on): ``order`` sorts the log by time, ``on`` marks the sorted rows on
+    the mid-plane."""
+    front = np.full(np.shape(t), a0)
+    if not log or not len(log.get("time", [])):
+        empty = np.zeros(0, dtype=np.int64)
+        return front, empty, empty.astype(bool)
+    order = np.argsort(log["time"], kind="stable")
+    on = np.abs(log["y"][order] - h) < 1e-6 * max(L, h)
+    tt, xx = log["time"][order][on], log["x"][order][on]
+    if tt.size:
+        run_max = np.maximum.accumulate(xx)
+        k = np.searchsorted(tt, t, side="right")
+        front = np.where(k > 0, np.maximum(a0, run_max[np.maximum(k - 1, 0)]), a0)
+    return front, order, on
+
+
 def load_curve(data, load_name: str) -> np.ndarray:
     """Force (N) the named velocity-load set applies to the body, along its load direction."""
     if load_name not in data["reaction_names"]:
@@ -771,15 +790,8 @@ def dcb_analysis(data, model=None):
     # crack front from the failure log: largest x of the deleted interface bonds (particles) / of
     # the inserted interface faces (adaptive: the cohesive crack's tip, process zone included) so far
     d = failure_log(data)
-    front = np.full(t.shape, a0)
-    if d and len(d.get("time", [])):
-        order = np.argsort(d["time"], kind="stable")
-        on = np.abs(d["y"][order] - h) < 1e-6 * max(L, h)
-        tt, xx = d["time"][order][on], d["x"][order][on]
-        if tt.size:
-            run_max = np.maximum.accumulate(xx)
-            k = np.searchsorted(tt, t, side="right")
-            front = np.where(k > 0, np.maximum(a0, run_max[np.maximum(k - 1, 0)]), a0)
+    front, order, on = crack_front(d, t, a0, h, L)
+    if order.size:
         out["inserted_interface_fraction" if adaptive else "deleted_interface_fraction"] = float(on.mean())
         out["crack_started_at"] = (float(d["x"][order][0]), float(d["y"][order][0]))
     out["crack_length_final_m"] = float(front[-1])
