@@ -1,17 +1,23 @@
 """Strong scaling of the distributed run on this machine: 1 process vs 1 and 2 MPI ranks.
 
-    python benchmarks/mpi_scaling.py [--element-size 0.0014] [--steps 400] [--json PATH]
+    python benchmarks/mpi_scaling.py [--element-size 0.00108] [--steps 300] [--with-staged] [--json PATH]
 
-Builds the thesis rod (particle mode) at the given element size (0.0014 m: about 10^6 tets;
-the mesh is cached after the first build) and times, side by side:
+Builds the thesis rod (particle mode) at the given element size (0.00108 m: 10^6 tets;
+the mesh is cached after the first build) and times, side by side, 1 numba thread per process:
 
-* the one-process run: the fused step (what `gdem run` takes) and the staged step;
-* `mpiexec -n 1` and `mpiexec -n 2` (gdem_fracture.parallel.driver.RankRun, the staged step on
-  each rank, halo exchange before each force evaluation),
+* the one-process run, fused step (what `gdem run` takes) -- the baseline;
+* `mpiexec -n 1` and `mpiexec -n 2` (gdem_fracture.parallel.driver.RankRun): the fused step on
+  each rank, split around the halo (the blocks a neighbour reads first, their nodes sent, the
+  other blocks swept while the messages travel: kernels.fused.FusedStepper._run_split);
+* with --with-staged: the one-process and the 2-rank staged step too (halo exchanged before each
+  force evaluation, nothing overlapped),
 
-each over the same ``--steps`` after a warm-up, and prints us per step, the speed-up against the
-one-process fused run, per rank the halo bytes received per step and the time spent waiting for
-the halo (the MPI wait). Setup (mesh, system, partition) is not timed. Needs `pip install -e '.[mpi]'`.
+each over the same ``--steps`` after a warm-up, and prints us per step, the speed-ups against
+the one-process fused run and the 1-rank run, per rank the halo bytes received per step and the
+time spent waiting for it (the MPI wait), and one halo exchange timed on its own (200 after the
+steps, ranks synchronised: what the messages cost, apart from the ranks' imbalance). Setup (mesh, system, partition, compilation) is not
+timed. Needs `pip install -e '.[mpi]'`. About 10 minutes at 10^6 tets (the mesh's first build
+and the compilation are most of it).
 """
 from __future__ import annotations
 
@@ -25,6 +31,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "thesis_rod_longitudinal.toml"
+EXCHANGES = 200  # halo exchanges timed on their own after the steps
 
 
 def _scene(element_size: float):
@@ -61,14 +68,14 @@ def serial(element_size: float, steps: int, fused: bool) -> dict:
             "step_us": 1e6 * wall / steps}
 
 
-def worker(element_size: float, steps: int) -> None:
-    """Under mpiexec: time RankRun's steps; rank 0 prints one JSON line."""
+def worker(element_size: float, steps: int, staged: bool) -> None:
+    """Under mpiexec: time RankRun's steps (``staged``: the staged step); rank 0 prints one JSON line."""
     from mpi4py import MPI
 
     from gdem_fracture.parallel.driver import RankRun
 
     comm = MPI.COMM_WORLD
-    run = RankRun.build(_scene(element_size), comm)
+    run = RankRun.build(_scene(element_size), comm, fused=False if staged else None)
     dt = run.dt
     run.advance_to(20 * dt)
     comm.Barrier()
@@ -76,19 +83,30 @@ def worker(element_size: float, steps: int) -> None:
     t0 = time.perf_counter()
     run.advance_to(run.integ.state.time + steps * dt)
     wall = time.perf_counter() - t0
+    wait = run.halo.wait_s
     comm.Barrier()
+    # the halo exchange on its own (no sweep between: what the messages cost, not the ranks' imbalance)
+    u = run.integ.state.u
+    t1 = time.perf_counter()
+    for _ in range(EXCHANGES):
+        run.halo.exchange(u)
+    exchange = (time.perf_counter() - t1) / EXCHANGES
     per = comm.gather({"own_tets": run.domain.n_own_tets, "ghost_tets": int(run.domain.tets.size - run.domain.n_own_tets),
-                       "halo_bytes_per_step": run.halo.bytes_per_exchange, "wait_us_per_step": 1e6 * run.halo.wait_s / steps,
-                       "step_us": 1e6 * wall / steps}, root=0)
+                       "halo_bytes_per_step": run.halo.bytes_per_exchange, "wait_us_per_step": 1e6 * wait / steps,
+                       "exchange_us": 1e6 * exchange, "step_us": 1e6 * wall / steps}, root=0)
     if comm.Get_rank() == 0:
-        print(json.dumps({"case": f"{comm.Get_size()} rank(s), staged step", "tets": run.global_system.n_tets,
-                          "step_us": max(p["step_us"] for p in per), "ranks": per}))
+        step = "fused" if run.fused else "staged"
+        print(json.dumps({"case": f"{comm.Get_size()} rank(s), {step} step", "tets": run.global_system.n_tets,
+                          "step_us": max(p["step_us"] for p in per), "exchange_us": max(p["exchange_us"] for p in per),
+                          "ranks": per}))
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--element-size", type=float, default=0.0014)
-    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--element-size", type=float, default=0.00108)
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--with-staged", action="store_true", help="also the one-process and the 2-rank staged step")
+    ap.add_argument("--staged", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--measured", type=Path, default=None,
                     help="write the 1- and 2-rank figures for the cost model (python -m gdem_fracture.parallel.cost_model "
@@ -96,40 +114,56 @@ def main(argv=None):
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
-        worker(args.element_size, args.steps)
+        from mpi4py import MPI
+
+        try:
+            worker(args.element_size, args.steps, args.staged)
+        except BaseException:  # one rank's error must not leave the others waiting
+            import traceback
+
+            traceback.print_exc()
+            MPI.COMM_WORLD.Abort(1)
         return
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
     os.environ["NUMBA_NUM_THREADS"] = "1"
     import numba
 
     numba.set_num_threads(1)
-    rows = [serial(args.element_size, args.steps, True), serial(args.element_size, args.steps, False)]
+    rows = [serial(args.element_size, args.steps, True)]
+    if args.with_staged:
+        rows.append(serial(args.element_size, args.steps, False))
     mpiexec = str(Path(sys.executable).parent / "mpiexec")
-    for n in (1, 2):
-        p = subprocess.run([mpiexec, "-n", str(n), sys.executable, __file__, "--worker", "--element-size",
-                            str(args.element_size), "--steps", str(args.steps)], capture_output=True, text=True,
-                           env=env, cwd=ROOT)
+    ranks = {}
+    for n, staged in ((1, False), (2, False)) + (((2, True),) if args.with_staged else ()):
+        cmd = [mpiexec, "-n", str(n), sys.executable, __file__, "--worker", "--element-size", str(args.element_size),
+               "--steps", str(args.steps)] + (["--staged"] if staged else [])
+        p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
         if p.returncode != 0:
             sys.exit(f"mpiexec -n {n} failed:\n{p.stderr[-2000:]}")
         rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
-    base = rows[0]["step_us"]
+        if not staged:
+            ranks[n] = rows[-1]
+    base, one = rows[0]["step_us"], ranks[1]["step_us"]
     print(f"thesis rod, particles, {rows[0]['tets']} tets, {args.steps} steps each, 1 numba thread per process; "
           f"load average {os.getloadavg()[0]:.2f}")
     for r in rows:
-        line = f"  {r['case']:<32} {r['step_us']:10.1f} us/step  speed-up vs 1-process fused {base / r['step_us']:.2f}x"
+        line = (f"  {r['case']:<28} {r['step_us']:10.1f} us/step  speed-up vs 1-process fused {base / r['step_us']:.2f}x,"
+                f" vs 1 rank {one / r['step_us']:.2f}x")
         for i, q in enumerate(r.get("ranks", [])):
             line += (f"\n      rank {i}: {q['own_tets']} own + {q['ghost_tets']} ghost tets, halo "
-                     f"{q['halo_bytes_per_step']} B/step, waiting {q['wait_us_per_step']:.1f} us/step")
+                     f"{q['halo_bytes_per_step']} B/step, waiting {q['wait_us_per_step']:.1f} us/step; "
+                     f"one exchange on its own {q['exchange_us']:.1f} us")
         print(line)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2) + "\n")
     if args.measured:  # the cost model's input (gdem_fracture.parallel.cost_model.model_from_measured)
-        one, two = rows[2], rows[3]
+        one, two = ranks[1], ranks[2]
         measured = {"one_rank": [{"step_seconds": one["step_us"] * 1e-6, "tets": one["tets"]}],
                     "multi_rank": [{"step_seconds": two["step_us"] * 1e-6, "ranks": 2,
                                     "tets_max": max(q["own_tets"] for q in two["ranks"]),
                                     "halo_bytes_max": max(q["halo_bytes_per_step"] for q in two["ranks"]),
-                                    "neighbours_max": 1}],
+                                    "neighbours_max": 1, "exchange_seconds": two["exchange_us"] * 1e-6,
+                                    "wait_seconds": [q["wait_us_per_step"] * 1e-6 for q in two["ranks"]]}],
                     "source": f"python benchmarks/mpi_scaling.py --element-size {args.element_size} --steps {args.steps}",
                     "load_average": os.getloadavg()[0]}
         args.measured.write_text(json.dumps(measured, indent=2) + "\n")

@@ -145,6 +145,21 @@ class ExplicitIntegrator:
         self.ledger.external_work += sum(self._bc_kinetic(j) for j in range(len(velocities))) - ke0
         keep_for_diagnosis(self)
 
+    def use_fused(self, stepper) -> None:
+        """Advance with ``stepper`` (a ``kernels.fused.FusedStepper``) from now on, its arrays laid
+        out as it needs them (``zeros``); the scene's stages must be fusable. A rank of a
+        distributed run gives its own (split around the halo exchange, ghosts' masses zero)."""
+        from gdem_fracture.stages import fusable
+
+        if not fusable(self.stages):
+            raise ValueError("the fused step does not implement this scene's stages")
+        self._fused = stepper
+        s = self.state
+        for name in ("u", "v", "f"):
+            a = stepper.zeros()
+            a[...] = getattr(s, name)
+            setattr(s, name, a)
+
     # --------------------------------------------------------------- stages
     def compute_forces(self, with_energy: bool = False, amplitudes=None, book_damping: bool = True):
         """Internal + external (+ damping) forces at the current state; ``amplitudes``: the

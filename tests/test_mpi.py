@@ -1,6 +1,7 @@
 """The same run on 1 and 2 MPI ranks (gdem_fracture.parallel): u and v bitwise equal at every
-recorded step (particles, with and without deletions across the cut; continuum, co-rotated and
-small strain), energies to round-off, each deletion logged once; `mpiexec -n 2 gdem run` writes
+recorded step (particles, fused and staged step, with and without deletions across the cut, and
+the fused ranks bitwise the one-process fused run; continuum, co-rotated and small strain),
+energies to round-off, each deletion logged once; `mpiexec -n 2 gdem run` writes
 one result; a rank that dies takes the run down (no hang).
 
 Needs the optional extra (`pip install -e '.[mpi]'`: mpi4py, mpich, pymetis); skipped without."""
@@ -54,9 +55,39 @@ def _compare(tmp_path, scenario, *extra) -> tuple[dict, dict]:
     return one, two
 
 
-def test_particle_rod_on_two_ranks_is_bitwise_one_rank(tmp_path):
-    """The default rod, cut 5 cm from its loaded end so the pulse crosses the cut early."""
-    _compare(tmp_path, ROD, "--slab=z:0.45", "time.end=8e-5", "time.output_interval=4e-6")
+ROD_SHORT = ("time.end=8e-5", "time.output_interval=4e-6")
+
+
+@pytest.mark.parametrize("step", ["fused", "staged"])
+def test_particle_rod_on_two_ranks_is_bitwise_one_rank(tmp_path, step):
+    """The default rod, cut 5 cm from its loaded end so the pulse crosses the cut early; the
+    fused step (split around the halo) and the staged one."""
+    one, two = _compare(tmp_path, ROD, "--slab=z:0.45", *ROD_SHORT, *(["--staged"] if step == "staged" else []))
+    assert bool(one["fused"]) == bool(two["fused"]) == (step == "fused")
+
+
+def test_fused_ranks_are_bitwise_the_one_process_fused_run(tmp_path):
+    """Each tet's fused sweep does the same float operations on a rank as in one process (its
+    partners' nodes are the ghosts, received before the sweep reads them): u and v bitwise the
+    serial fused run's at every recorded step, on METIS parts."""
+    import gdem_fracture as gf
+    from gdem_fracture.integrator import ExplicitIntegrator
+    from gdem_fracture.loads.nodal import resolve_loads
+    from gdem_fracture.model_builder import build_model
+    from gdem_fracture.run import choose_time_step
+
+    two = _ranks(tmp_path, 2, ROD, *ROD_SHORT)
+    assert bool(two["fused"]) and two["halo"].min() > 0
+    scene = gf.Simulation.from_toml(ROD, list(ROD_SHORT)).scene
+    system = build_model(scene).system
+    tractions, velocities = resolve_loads(system, scene.loads)
+    integ = ExplicitIntegrator(system, tractions, velocities, choose_time_step(scene, system)[0])
+    assert integ._fused is not None
+    for k in range(two["u"].shape[0]):
+        integ.advance_to((k + 1) * scene.time.output_interval)
+        assert np.array_equal(integ.state.u, two["u"][k]), f"u differs at output {k}"
+        assert np.array_equal(integ.state.v, two["v"][k]), f"v differs at output {k}"
+    assert integ.state.step == two["steps"] and np.abs(integ.state.v).max() > 0.0
 
 
 def _breaking_rod(tmp_path) -> Path:

@@ -212,6 +212,10 @@ class FusedStepper:
 
     deep = True
     pad = True
+    #: a rank of a distributed run sets this (``gdem_fracture.parallel.driver.FusedHalo``): its
+    #: sweeps go one at a time, the blocks the neighbours read first, then the rest while the
+    #: halo travels (``_run_split``)
+    halo = None
 
     def __init__(self, system, inv_m: np.ndarray):
         self.system = system
@@ -306,14 +310,40 @@ class FusedStepper:
     def _run(self, n, u, spare, v, pfix, inv_m, h, dt, nodes, unit, ptr, amps, work, asum) -> int:
         sy = self.system
         g = sy.geometry
+        staged = sy.n_tets > ONEPASS_MAX_TETS
+        if self.halo is not None:
+            return self._run_split(n, u, spare, v, pfix, inv_m, h, dt, nodes, unit, ptr, amps, work, asum, staged)
         args = (n, u, spare, v, g.grad, g.volume, pfix, self.inv_m4, inv_m, sy.lam, sy.mu,
                 sy.corotational, self.params, h, dt, nodes, unit, ptr, amps, work, asum)
-        staged = sy.n_tets > ONEPASS_MAX_TETS
         threads = nb.get_num_threads()
         k = self.kernels
         if self.deep and deep_fits(sy.n_tets, self.reach, DEPTH, threads):
             return k.run_deep(*args, self.reach, threads, staged)
         return (k.run_staged if staged else k.run_onepass)(*args)
+
+
+    def _run_split(self, n, u, spare, v, pfix, inv_m, h, dt, nodes, unit, ptr, amps, work, asum, staged) -> int:
+        """``_run`` on a rank: before the first sweep the ghosts of u_1 arrive; then each sweep
+        runs the blocks with nodes a neighbour holds (and the loaded nodes) first, corrects the
+        loads, posts the sends of those nodes and the receives of the ghosts, sweeps the other
+        blocks and waits. The steps are the single sweeps' (no deep passes: every step needs
+        the halo), so each own node's u and v are bitwise those of one process."""
+        sy, halo = self.system, self.halo
+        g = sy.geometry
+        S = u.shape[1] // 4  # the row length of this layout (padded or the mesh's own)
+        first, rest = halo.blocks(nodes % S)
+        sweep_blocks = self.kernels.sweep_blocks
+        tail = (g.grad, g.volume, pfix, self.inv_m4, sy.lam, sy.mu, sy.corotational, self.params, h, dt)
+        halo.start(u, S)
+        halo.finish(u, S)
+        for k in range(n):
+            src, dst = (u, spare) if k % 2 == 0 else (spare, u)
+            sweep_blocks(src, dst, v, *tail, first, staged)
+            _after_sweep(k, dst, v, inv_m, h, dt, nodes, unit, ptr, amps, work, asum)
+            halo.start(dst, S)
+            sweep_blocks(src, dst, v, *tail, rest, staged)
+            halo.finish(dst, S)
+        return n % 2
 
 
 def law_kernels(law):

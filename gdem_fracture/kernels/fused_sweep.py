@@ -91,6 +91,16 @@ def sweep_deep(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, par
             _level(ua, ub, v, grad, volume, pfix, inv_m4, lam, mu, corotational, params, h, dt, i, jj, staged)
 
 
+@nb.njit(parallel=True, cache=True, error_model="numpy")
+def sweep_blocks(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, params, h, dt, blocks, staged):
+    """``sweep`` on the listed blocks only, in the run's form (``staged``): a rank of a
+    distributed run sweeps the blocks its neighbours read first, sends them, and sweeps the
+    others while the messages travel (``FusedStepper`` with a ``halo``). Each block's float
+    operations are those of ``sweep``: bitwise the same result."""
+    for q in nb.prange(blocks.shape[0]):
+        _level(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, params, h, dt, 0, blocks[q], staged)
+
+
 @nb.njit(cache=True)
 def sweep(u, u_next, v, grad, volume, pfix, inv_m4, lam, mu, corotational, params, h, dt):
     """One fused step (see ``kernels.fused``) for all tets; u, u_next, v: (3, 4T), node a*T + t;

@@ -127,10 +127,14 @@ def fit_c_tet(step_seconds, n_tets) -> float:
 
 
 def fit_comm(step_seconds, tets_max, bytes_max, neighbours_max, n_parts, c_tet: float,
-             machine: Machine | str = "shm", c_red: float | None = None) -> tuple[float, float]:
+             machine: Machine | str = "shm", c_red: float | None = None,
+             exchange_seconds=None) -> tuple[float, float]:
     """(c_byte, c_lat) from multi-rank step times, given ``c_tet`` (from :func:`fit_c_tet`) and the
     reduction cost (``c_red``, the machine's if None). The residual r = t - c_tet T_max -
-    c_red ceil(log2 P) is the communication; with samples of at least two different halo sizes
+    c_red ceil(log2 P) is the communication -- or, where the runs timed the halo exchange on its
+    own (``exchange_seconds``: one exchange, ranks synchronised, the slowest rank's mean), that
+    time, so that the ranks' imbalance and their sharing of one memory bus (in the step's
+    residual, not a message cost) stay out of c_lat; with samples of at least two different halo sizes
     (e.g. 2 ranks on two meshes) ``r = c_byte B + c_lat N`` is fitted by least squares (each
     constant kept >= 0); with one halo size only the latency is fitted, c_byte staying the
     machine's (a single 2-rank run gives one equation). A negative residual (2 ranks faster per
@@ -140,7 +144,10 @@ def fit_comm(step_seconds, tets_max, bytes_max, neighbours_max, n_parts, c_tet: 
     t = np.atleast_1d(np.asarray(step_seconds, float))
     T, B, N, P = (np.broadcast_to(np.atleast_1d(np.asarray(v, float)), t.shape)
                   for v in (tets_max, bytes_max, neighbours_max, n_parts))
-    r = t - c_tet * T - c_red * np.ceil(np.log2(np.maximum(P, 1.0)))
+    if exchange_seconds is not None:
+        r = np.broadcast_to(np.atleast_1d(np.asarray(exchange_seconds, float)), t.shape)
+    else:
+        r = t - c_tet * T - c_red * np.ceil(np.log2(np.maximum(P, 1.0)))
     if np.unique(B).size >= 2:
         A = np.stack([B, N], axis=1)
         (cb, cl), *_ = np.linalg.lstsq(A, r, rcond=None)
@@ -162,11 +169,14 @@ def model_from_measured(measured: dict, mode: str = "particle", machine: str = "
     model = CostModel.from_machine(machine, c_tet, source=f"c_tet fitted to {len(one)} 1-rank run(s)")
     multi = measured.get("multi_rank") or []
     if multi:
+        timed = all("exchange_seconds" in s for s in multi)
         cb, cl = fit_comm([s["step_seconds"] for s in multi], [s["tets_max"] for s in multi],
                           [s["halo_bytes_max"] for s in multi], [s["neighbours_max"] for s in multi],
-                          [s["ranks"] for s in multi], c_tet, machine)
+                          [s["ranks"] for s in multi], c_tet, machine,
+                          exchange_seconds=[s["exchange_seconds"] for s in multi] if timed else None)
         model = replace(model, c_byte=cb, c_lat=cl,
-                        source=model.source + f", c_byte and c_lat to {len(multi)} multi-rank run(s)")
+                        source=model.source + f", c_byte and c_lat to {len(multi)} multi-rank run(s)"
+                        + (" (their halo exchanges timed on their own)" if timed else ""))
     return model
 
 
@@ -240,6 +250,34 @@ def study_table(result: dict) -> str:
 
 def _us(s: float) -> str:
     return f"{s * 1e6:.1f}"
+
+
+def _measured_check(measured: dict, models: dict) -> list[str]:
+    """The measured runs against the fitted model: per multi-rank run its step, the model's, and
+    what the model leaves out (the step's residual beyond compute and the timed exchange)."""
+    per_mode = {"particle": measured} if "one_rank" in measured else measured
+    L = []
+    for mode, runs in per_mode.items():
+        model = models[mode]["shm"]
+        for s in runs.get("multi_rank") or []:
+            args = (s["tets_max"], s["halo_bytes_max"], s["neighbours_max"], s["ranks"])
+            t_model = float(model.step_time(*args))
+            t1 = model.c_tet * sum(r["tets"] for r in runs["one_rank"]) / len(runs["one_rank"])
+            line = (f"- {mode}, {s['ranks']} ranks, {s['tets_max']} tets on the largest: measured "
+                    f"{_us(s['step_seconds'])} us per step, model {_us(t_model)} us (compute "
+                    f"{_us(model.c_tet * s['tets_max'])}, halo {_us(float(model.c_byte * s['halo_bytes_max']))} + "
+                    f"{_us(float(model.c_lat * s['neighbours_max']))} latency); speed-up over 1 rank "
+                    f"{t1 / s['step_seconds']:.2f}x measured, {t1 / t_model:.2f}x model")
+            if "exchange_seconds" in s:
+                rest = s["step_seconds"] - model.c_tet * s["tets_max"] - s["exchange_seconds"]
+                line += (f". One halo exchange timed on its own: {_us(s['exchange_seconds'])} us; the rest of the "
+                         f"step beyond compute and exchange, {_us(rest)} us ({100 * rest / s['step_seconds']:.1f} %), "
+                         "is the ranks' imbalance and their sharing of this machine's memory bus and cores "
+                         "(mpiexec, the OS), which the model leaves out")
+            if "wait_seconds" in s:
+                line += f"; time in the MPI wait per step, by rank: {', '.join(_us(w) for w in s['wait_seconds'])} us"
+            L.append(line + ".")
+    return L + [""] if L else []
 
 
 def render(study: dict, study_path: str, measured: dict | None = None, measured_path: str | None = None,
@@ -387,6 +425,7 @@ def render(study: dict, study_path: str, measured: dict | None = None, measured_
               + "; ".join(f"{mode}: c_tet {per['shm'].c_tet * 1e9:.1f} ns, c_byte {per['shm'].c_byte * 1e9:.3f} ns/B "
                           f"({1e-9 / per['shm'].c_byte:.2f} GB/s), c_lat {per['shm'].c_lat * 1e6:.2f} us"
                           for mode, per in models.items()) + ".", ""]
+        L += _measured_check(measured, models)
     else:
         L += ["Pending the MPI driver (`gdem_fracture/parallel/driver.py`). To fit, time the driver's step on one rank "
               "and on two (same mesh; a second mesh size gives the bandwidth apart from the latency), write",

@@ -3,11 +3,18 @@
 Every rank builds the scene the serial way (mesh, global system, loads, mass scaling; the same
 numbers on every rank), rank 0 partitions the tets with METIS and broadcasts the parts and the
 time step, then each rank keeps its piece (:mod:`gdem_fracture.parallel.domain`) and advances
-it with the serial :class:`~gdem_fracture.integrator.ExplicitIntegrator` (staged step, the
-compiled kernels unchanged). The only change to a step: before each force evaluation the ghost
-nodes' displacements are received from their owners (non-blocking sends and receives of each
-neighbour's nodes). The forces on the nodes a rank owns are then the serial run's, bit for bit,
-and so are their velocities and displacements.
+it with the serial :class:`~gdem_fracture.integrator.ExplicitIntegrator` (the compiled kernels
+unchanged), taking the step a one-process run would:
+
+* the staged step: before each force evaluation the ghost nodes' displacements are received
+  from their owners (non-blocking sends and receives of each neighbour's nodes, then a wait);
+* the fused sweep (particles, where the scene's stages allow it): each sweep first runs the
+  blocks of tets whose nodes a neighbour holds, posts their sends and the ghosts' receives,
+  sweeps the other blocks while the messages travel, then waits
+  (``kernels.fused.FusedStepper._run_split``; no deep passes, each step needs the halo).
+
+The forces on the nodes a rank owns are then the serial run's, bit for bit, and so are their
+velocities and displacements (the fused ranks: those of the one-process fused run).
 
 Ledger: each rank counts its own tets, nodes, loads and the bonds whose owner tet it owns;
 rank 0 sums them (``reduce_ledger``), so the energies equal the serial run's to round-off (the
@@ -32,7 +39,12 @@ _SUMMED = tuple(f.name for f in dataclasses.fields(Ledger) if f.name not in ("im
 
 class HaloExchange:
     """Receive the ghost nodes' displacements from their owners (one message per neighbour and
-    direction, posted together, then waited for)."""
+    direction, posted together, then waited for).
+
+    ``exchange(u)`` does it at once (the staged step, before each force evaluation); the fused
+    step splits it (``start`` after sweeping the blocks a neighbour reads, ``finish`` after the
+    others: ``kernels.fused.FusedStepper._run_split``), on u in the mesh's own layout or the
+    padded one (row length S, ``kernels.fused.slot_stride``)."""
 
     def __init__(self, comm, domain: Domain):
         self.comm = comm
@@ -41,21 +53,56 @@ class HaloExchange:
         self.bytes_per_exchange = sum(b.nbytes for _, _, b in self.recv)
         self.n_exchanges = 0
         self.wait_s = 0.0  # time spent in the wait for the messages (s, summed)
+        self._rows = domain.node.size // 4 if domain.kind == "particles" else None  # T: node a*T + t
+        self._own_tet = domain.own_tet
+        self._layouts: dict = {}
+        self._reqs: list = []
         from mpi4py import MPI
 
         self._waitall = MPI.Request.Waitall
 
-    def exchange(self, u: np.ndarray) -> None:
-        reqs = [self.comm.Irecv(buf, source=q, tag=17) for q, _, buf in self.recv]
-        for q, idx, buf in self.send:
+    def _layout(self, S):
+        """The (recv, send) node indices in a layout of row length S (None: the mesh's own)."""
+        T = self._rows
+        if S is None or S == T:
+            return [i for _, i, _ in self.recv], [i for _, i, _ in self.send]
+        if S not in self._layouts:
+            self._layouts[S] = tuple([i + (i // T) * (S - T) for _, i, _ in lst] for lst in (self.recv, self.send))
+        return self._layouts[S]
+
+    def start(self, u: np.ndarray, S: int | None = None) -> None:
+        """Post the receives of the ghosts and the sends of the own nodes the neighbours hold."""
+        recv_idx, send_idx = self._layout(S)
+        self._reqs = [self.comm.Irecv(buf, source=q, tag=17) for q, _, buf in self.recv]
+        for (q, _, buf), idx in zip(self.send, send_idx):
             np.take(u, idx, axis=1, out=buf)
-            reqs.append(self.comm.Isend(buf, dest=q, tag=17))
+            self._reqs.append(self.comm.Isend(buf, dest=q, tag=17))
+
+    def finish(self, u: np.ndarray, S: int | None = None) -> None:
+        """Wait for the messages and put the ghosts' displacements into u."""
         t0 = time.perf_counter()
-        self._waitall(reqs)
+        self._waitall(self._reqs)
         self.wait_s += time.perf_counter() - t0
-        for _, idx, buf in self.recv:
+        self._reqs = []
+        for (_, _, buf), idx in zip(self.recv, self._layout(S)[0]):
             u[:, idx] = buf
         self.n_exchanges += 1
+
+    def exchange(self, u: np.ndarray) -> None:
+        self.start(u)
+        self.finish(u)
+
+    def blocks(self, load_tets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Particle mode, the fused step's order: (the blocks of ``kernels.fused.BLOCK`` tets that
+        hold a node a neighbour reads or one of ``load_tets``, the other blocks with own tets);
+        blocks of ghosts only are not swept (their nodes are received)."""
+        from gdem_fracture.kernels.fused import BLOCK
+
+        T = self._rows
+        sent = np.concatenate([i % T for _, i, _ in self.send] + [np.asarray(load_tets, dtype=np.int64)])
+        first = np.unique(sent // BLOCK)
+        own = np.unique(np.nonzero(self._own_tet)[0] // BLOCK)
+        return first.astype(np.int64), np.setdiff1d(own, first).astype(np.int64)
 
 
 class RankSystem:
@@ -130,8 +177,9 @@ class RankRun:
     broadcast). ``RankRun.build`` does the global part too (the Python entry point)."""
 
     def __init__(self, comm, scenario, system, tractions, velocities, initial, dt: float, parts: np.ndarray,
-                 log=None):
+                 log=None, fused: bool | None = None):
         from gdem_fracture.initial import ResolvedInitial, apply_initial
+        from gdem_fracture.stages import fusable
 
         _refuse_unsupported(scenario)
         self.comm = comm
@@ -152,6 +200,13 @@ class RankRun:
         self._largest, self._violations, self._first_violation = 0.0, 0, 0.0
         integ.counted_mass = np.where(own, d.system.mass, 0.0)
         integ.inv_m = np.where(own, integ.inv_m, 0.0)  # ghosts keep their velocity: their u is received
+        self.fused = fused is not False and d.kind == "particles" and fusable(integ.stages)
+        if self.fused:  # the serial fused sweep, split around the halo (FusedStepper._run_split)
+            from gdem_fracture.kernels.fused import FusedStepper
+
+            stepper = FusedStepper(d.system, integ.inv_m)
+            stepper.halo = self.halo
+            integ.use_fused(stepper)
         if initial is not None:
             apply_initial(integ, ResolvedInitial(np.ascontiguousarray(initial.velocity[:, d.node]), initial.entries))
         counts = comm.allgather((d.n_own_tets, d.tets.size - d.n_own_tets, self.halo.bytes_per_exchange, len(d.recv)))
@@ -161,9 +216,10 @@ class RankRun:
                  f"halo received per step {', '.join(f'{c[2]} B' for c in counts)}")
 
     @classmethod
-    def build(cls, scenario, comm=None, parts: np.ndarray | None = None, log=None) -> "RankRun":
+    def build(cls, scenario, comm=None, parts: np.ndarray | None = None, log=None,
+              fused: bool | None = None) -> "RankRun":
         """Build the scene (every rank), choose the step and partition (rank 0, broadcast), then
-        this rank's share. Collective."""
+        this rank's share (``fused``: as for ``ExplicitIntegrator``). Collective."""
         from mpi4py import MPI
 
         from gdem_fracture.initial import resolve_initial
@@ -187,7 +243,7 @@ class RankRun:
             if parts is None:
                 parts = partition_tets(system.mesh.tets, comm.Get_size())
         dt, parts = comm.bcast((dt, parts), root=0)
-        run = cls(comm, scenario, system, tractions, velocities, initial, dt, parts, log=log)
+        run = cls(comm, scenario, system, tractions, velocities, initial, dt, parts, log=log, fused=fused)
         run.model = model
         return run
 

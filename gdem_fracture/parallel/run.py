@@ -17,8 +17,9 @@ Checkpoints are the serial format, written by rank 0 from every rank's part (the
 the global bond history), plus each rank's own ledger and the partition (``parallel/``), so
 ``mpiexec -n N gdem run --resume DIR`` on the same N continues bit for bit; another N is refused.
 
-Not yet on several ranks: the fused step, local/stiffness/kinetic damping, general contact, the
-adaptive mode (each refused with one line).
+Each rank takes the step a one-process run would (the fused sweep where the scene's stages allow,
+split around the halo exchange). Not yet on several ranks: local/stiffness/kinetic damping,
+general contact, the adaptive mode (each refused with one line).
 """
 from __future__ import annotations
 

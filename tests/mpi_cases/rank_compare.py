@@ -2,10 +2,10 @@
 save, on rank 0, every output step's gathered u and v, the summed ledger and the deletion log
 (an .npz), for tests/test_mpi.py to compare runs on 1 and 2 ranks.
 
-    mpiexec -n 2 python tests/mpi_cases/rank_compare.py SCENARIO OUT.npz [--slab=AXIS:X] [K=V ...]
+    mpiexec -n 2 python tests/mpi_cases/rank_compare.py SCENARIO OUT.npz [--slab=AXIS:X] [--staged] [K=V ...]
 
 --slab=z:0.45: the tets with centroid z > 0.45 go to rank 1 (a cut where the test wants one),
-else METIS's partition."""
+else METIS's partition. --staged: the staged step even where the fused one applies."""
 import sys
 
 import numpy as np
@@ -17,7 +17,8 @@ from gdem_fracture.parallel.driver import RankRun
 args = sys.argv[1:]
 path, out = args[0], args[1]
 slab = [a for a in args[2:] if a.startswith("--slab")]
-overrides = [a for a in args[2:] if not a.startswith("--slab")]
+staged = "--staged" in args[2:]
+overrides = [a for a in args[2:] if not a.startswith("--")]
 scene = gf.Simulation.from_toml(path, overrides).scene
 comm = MPI.COMM_WORLD
 parts = None
@@ -26,7 +27,7 @@ if slab and comm.Get_size() > 1:
     mesh = gf.Simulation.from_scene(scene).build().mesh
     c = mesh.points[mesh.tets].mean(axis=1)[:, "xyz".index(axis)]
     parts = (c > float(x)).astype(np.int64)
-run = RankRun.build(scene, comm, parts=parts)
+run = RankRun.build(scene, comm, parts=parts, fused=False if staged else None)
 n_out = int(round(scene.time.end / scene.time.output_interval))
 us, vs, energies = [], [], []
 for k in range(1, n_out + 1):
@@ -41,4 +42,4 @@ rows = run.deletions()
 if comm.Get_rank() == 0:
     np.savez(out, u=np.array(us), v=np.array(vs), energies=np.array(energies),
              deletions=np.array(rows, dtype=float).reshape(-1, 12), steps=run.integ.state.step,
-             halo=np.array(run.halo_bytes_per_step))
+             halo=np.array(run.halo_bytes_per_step), fused=run.fused)
