@@ -23,40 +23,70 @@ Everything below works on those arrays, SI units throughout; the rules, with the
   normal to the smallest extent of the body's bounding box (of the mesh; of the failed faces
   for a bare log): the plate's plane, the side view of a beam or DCB. Centroids are projected on
   it.
-* **initiation** and **grown faces** (:func:`grown_faces`): the crack starts at the earliest face of
-  the first cluster of its faces failed so far to hold ``INITIATION_FACES`` (5) faces (so that a
-  face that failed alone earlier, e.g. a weak bond of a random strength field the crack later runs
-  through, does not start it); the initiation time is that face's failure time, the point the mean
-  centroid of the faces of that cluster failed at that time. The crack grew into the faces reached
-  from there along links to faces that failed no later (breadth-first, directed in time); the
-  others (``n_faces - n_grown_faces``: failed before the crack reached them) belong to the crack
-  but not to its direction, length, speed and branching.
+* **initiation** (:func:`initiation_face`): the crack starts at the earliest face of the first
+  cluster of its faces failed so far to hold ``INITIATION_FACES`` (5) faces (so that a face that
+  failed alone earlier, e.g. a weak bond of a random strength field the crack later runs through,
+  does not start it); the initiation time is that face's failure time, the point the mean centroid
+  of the faces of that cluster failed at that time.
+* **a crack is all of its faces**; the crack at time t is its faces failed by t that are linked to
+  the initiation through faces failed by t. **Join time** (:func:`join_times`): when a face became
+  part of it, the smallest over the paths from the initiation face of the latest failure on the
+  path (a minimax path: a minimum spanning tree and pointer doubling, vectorised). A face that
+  failed next to the crack joined it when it failed (``n_grown_faces``, :func:`grown_faces`: the
+  faces the crack grew into); one that failed ahead of it joined when the last ligament between
+  them failed.
+* **coalescence** (:func:`coalescence_events`): a part is a set of faces that failed before they
+  were linked to the crack, linked among themselves and joining it at the same time; an event is a
+  part of at least ``COALESCENCE_MIN_FACES`` (2) faces whose farthest face lay more than one link
+  distance (``link_factor`` x the largest face size of the part and its ligament) beyond the
+  crack's length just before it joined: farther than one face failing next to the crack can
+  lengthen it, a part that nucleated ahead and linked up later. Each event: ``time_s`` (the link:
+  when the ligament failed), ``point_m`` (the mean centroid of the ligament's faces next to the
+  part, where it linked) and ``radius_m`` (its in-plane distance from the initiation point),
+  ``gap_m`` (the shortest in-plane distance between the part and the rest of the crack just before
+  the link: the ligament that failed last), ``nucleation_time_s`` and ``nucleation_point_m`` (the
+  part's first failure(s)), ``ahead_m`` (how far beyond the crack's length of that time it
+  nucleated), ``n_faces``, ``part_radius_m`` (its nearest and farthest in-plane distance from the
+  initiation point at the link), ``length_before_m``, ``length_after_m``, ``length_jump_m`` (the
+  crack's length just before and at the link), ``speed_max_m_s`` (its ends' largest tip speed
+  before the link). A lone face that failed ahead, or a part that did not reach a link distance
+  beyond the tip, is no event: it joins the crack's length when linked, it is not a tip.
 * **direction** (:func:`fit_direction`): the principal axis (total least squares) of the projected
   centroids within ``fit_length`` of the initiation point (default: the whole crack), pointed
   away from the initiation point; ``angle_deg`` is its angle in the plane, and with a notch
   direction (``notch_direction``; by default +x for the ``dcb`` generator, +y for
   ``notched_beam``) ``angle_to_notch_deg``, signed about the plane's normal.
-* **length** over time: the farthest in-plane distance of the crack's grown faces failed so far
-  from the initiation point (a running maximum over the log in time order).
-* **tip speed** (:func:`tip_speed`): from ``T(s)``, the time the length first reached ``s``: the
-  secant ``w / (T(s + w/2) - T(s - w/2))`` over a window of crack growth ``w`` =
-  ``smoothing_faces`` (4) x the crack's median face size (capped at the crack's length), at
-  ``s`` every ``w / 16``, reported at the window's mid-time. A window with no time between its ends
-  (faces failing in the same step) gives no value.
-* **branching** (:func:`branching_events`): shells about the initiation point, ``branch_shell_faces``
-  (2) face sizes wide; in each shell the crack's faces linked in the plane within the shell
-  (same link distance) form fronts, counted when they hold at least 2 faces. The persistent front
-  count at shell k is the smallest count over shells k and k+1; a branching event is a shell
-  k >= 2 whose persistent count exceeds every persistent count before it, from shell 1 on (shell 0
-  is the initiation disc; a crack that runs both ways from its initiation point shows its two tips
-  in shell 1 already and does not count as branching). The fronts show up once they are more than
-  the link distance apart, about ``1.5 h / (2 sin(theta/2))`` plus up to one shell past the branch
-  point (theta: the angle between the branches): that shell is ``detected_radius_m`` and its
-  earliest failure ``detected_time_s``. The branch point is then placed where the distance between
-  the centroids of the two largest fronts, in that shell and the next, extrapolates linearly to
-  zero (``radius_m``, kept between shell 1 and the detection shell); ``time_s`` is when the crack's
-  length first reached that radius and ``point_m`` the mean centroid of the faces within half a
-  shell of it.
+* **direction and length use every face**; **length** over time: the farthest in-plane distance
+  from the initiation point of the crack's faces joined by then (a running maximum in join order):
+  a coalescence is a jump in it.
+* **tip speed** (:func:`tip_speed`), over **continuous stretches**, never across a coalescence:
+  the crack's front from its start to the first coalescence; after each coalescence, the front from
+  the part's far end (from its nucleation, through the link, to the next coalescence); each part's
+  near end (growing back towards the crack) from its nucleation to its link. The front follows the
+  faces the crack grew into and the parts of events (a lone face failed ahead lengthens the crack
+  but does not move its tip: the faces failing around it as the tip passes do). Per stretch, from
+  ``T(s)``, the time its length first reached ``s``: the secant ``w / (T(s + w/2) - T(s - w/2))``
+  over a window of growth ``w`` = ``smoothing_faces`` (4) x the crack's median face size (capped
+  at the stretch's growth), at ``s`` every ``w / 16`` from the stretch's start (0 for the first),
+  reported at the window's mid-time. A stretch that grew by less than one link distance gives none
+  (a burst of faces, not a tip yet); a window with no time between its ends (faces failing in the
+  same step) gives no value. ``speed_max_m_s`` is the largest over every stretch: the check
+  against the Rayleigh speed covers the whole crack, each part that nucleated ahead included, and
+  the length a coalescence adds at once is reported (``length_jump_m``), not taken as a speed.
+* **branching** (:func:`branching_events`, times on the join-time clock): shells about the
+  initiation point, ``branch_shell_faces`` (2) face sizes wide; in each shell the crack's faces
+  linked in the plane within the shell (same link distance) form fronts, counted when they hold at
+  least 2 faces. The persistent front count at shell k is the smallest count over shells k and
+  k+1; a branching event is a shell k >= 2 whose persistent count exceeds every persistent count
+  before it, from shell 1 on (shell 0 is the initiation disc; a crack that runs both ways from its
+  initiation point shows its two tips in shell 1 already and does not count as branching). The
+  fronts show up once they are more than the link distance apart, about
+  ``1.5 h / (2 sin(theta/2))`` plus up to one shell past the branch point (theta: the angle
+  between the branches): that shell is ``detected_radius_m`` and its earliest failure ``detected_time_s``. The
+  branch point is then placed where the distance between the centroids of the two largest fronts,
+  in that shell and the next, extrapolates linearly to zero (``radius_m``, kept between shell 1
+  and the detection shell); ``time_s`` is when the crack's length first reached that radius and
+  ``point_m`` the mean centroid of the faces within half a shell of it.
 * **Rayleigh speed** of the material: the root of the Rayleigh equation (3-D / plane strain),
   :func:`gdem_fracture.analysis.dispersion.rayleigh_speed`.
 
@@ -78,19 +108,20 @@ import numpy as np
 
 from gdem_fracture.output.jsonable import jsonable
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.sparse.csgraph import breadth_first_order, connected_components, minimum_spanning_tree
 from scipy.spatial import cKDTree
 
 from gdem_fracture.analysis.dispersion import lame_speeds, rayleigh_speed
 
-__all__ = ["FailureLog", "analyse", "branching_events", "cluster_faces", "crack_summary", "face_sizes",
-           "fit_direction", "grown_faces", "link_pairs", "main", "plane_axes", "rayleigh_speed", "read_failure_log", "report",
-           "tip_speed"]
+__all__ = ["FailureLog", "analyse", "branching_events", "cluster_faces", "coalescence_events", "crack_summary",
+           "face_sizes", "fit_direction", "grown_faces", "initiation_face", "join_times", "link_pairs", "main",
+           "plane_axes", "rayleigh_speed", "read_failure_log", "report", "tip_speed"]
 
 REPORT_NAME = "crack_analytics.json"
 LINK_FACTOR = 1.5         # link distance / face size
 MIN_CRACK_FACES = 3       # smaller clusters are counted, not analysed
 INITIATION_FACES = 5      # a crack starts with the first cluster of this many faces
+COALESCENCE_MIN_FACES = 2  # a part that nucleated ahead holds at least this many faces
 SMOOTHING_FACES = 4.0     # tip speed: secant over this many face sizes of crack growth
 BRANCH_SHELL_FACES = 2.0  # branching: shell width in face sizes
 BRANCH_PERSIST = 2        # ... a front count must hold over this many shells
@@ -219,19 +250,28 @@ def fit_direction(q: np.ndarray, q0: np.ndarray, fit_length: float) -> tuple[np.
     return d, len(sel), float(math.sqrt(max(w[0], 0.0) / len(sel)))
 
 
-def tip_speed(t: np.ndarray, length: np.ndarray, window: float) -> dict:
-    """Tip speed from the length history (``t`` increasing, ``length`` its running maximum): the
-    secant of T(s) over ``window`` of growth (see the module docstring). Arrays time_s, length_m,
-    speed_m_s (NaN where the window's two ends failed at the same time)."""
-    L = float(length[-1]) if len(length) else 0.0
+def tip_speed(t: np.ndarray, length: np.ndarray, window: float, min_growth: float = 0.0,
+              start: float | None = None) -> dict:
+    """Tip speed over one continuous stretch of growth (``t`` increasing, ``length`` its running
+    maximum; the stretch starts at length ``start``, by default ``length[0]``; 0 for a crack's first
+    stretch, from its initiation point): the secant ``w / (T(s + w/2) - T(s - w/2))`` of T(s), the
+    time the length first reached s (``t[0]`` up to ``length[0]``), over ``w`` = ``window`` of
+    growth (capped at the stretch's growth), at s every w / 16 from ``start``, reported at the
+    window's mid-time. Arrays time_s, length_m, speed_m_s (NaN where the window's two ends failed at
+    the same time); none when the stretch grew by less than ``min_growth`` (see the module docstring)."""
     empty = {"time_s": np.zeros(0), "length_m": np.zeros(0), "speed_m_s": np.zeros(0)}
-    if not L > 0 or not window > 0:
+    if not len(length):
         return empty
-    w = min(window, L)
+    L0, L1 = float(length[0] if start is None else start), float(length[-1])
+    growth = L1 - L0
+    if not growth > 0 or not window > 0 or growth < min_growth * (1 - 1e-9):
+        return empty
+    w = min(window, growth)
     half = 0.5 * w
-    n = int(math.floor((L - w) / (w / 16.0) + 1e-9)) + 1
-    s = half + np.arange(n) * (w / 16.0)
-    T = lambda x: t[np.minimum(np.searchsorted(length, x * (1 - 1e-12), side="left"), len(t) - 1)]
+    n = int(math.floor((growth - w) / (w / 16.0) + 1e-9)) + 1
+    s = L0 + half + np.arange(n) * (w / 16.0)
+    tol = 1e-12 * max(abs(L0), abs(L1))
+    T = lambda x: t[np.minimum(np.searchsorted(length, x - tol, side="left"), len(t) - 1)]
     t_lo, t_hi = T(s - half), T(s + half)
     dt = t_hi - t_lo
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -283,12 +323,10 @@ def _branch_radius(q, r, k, lab, j: int, shell: float) -> float:
     return float(np.clip(rho, shell, j * shell))
 
 
-def grown_faces(t: np.ndarray, pairs: np.ndarray, initiation_faces: int = INITIATION_FACES) -> tuple[np.ndarray, int]:
-    """(bool mask of the faces the crack grew into, its root face) for one crack's faces, ``t``
-    increasing, ``pairs`` its links. The root: the earliest face of the first cluster of the faces
-    failed so far to hold ``initiation_faces`` faces (a bisection over the log, one
-    connected-components call a step); grown: the faces reached from the root along links to
-    faces that failed no earlier (breadth-first on that directed graph)."""
+def initiation_face(t: np.ndarray, pairs: np.ndarray, initiation_faces: int = INITIATION_FACES) -> int:
+    """The root face of one crack (``t`` increasing, ``pairs`` its links): the earliest face of the
+    first cluster of the faces failed so far to hold ``initiation_faces`` faces (a bisection over the
+    log, one connected-components call a step)."""
     n = len(t)
     m = min(initiation_faces, n)
     last = pairs.max(axis=1) if len(pairs) else np.zeros(0, np.int64)  # a link exists once its later face failed
@@ -300,15 +338,145 @@ def grown_faces(t: np.ndarray, pairs: np.ndarray, initiation_faces: int = INITIA
         else:
             lo = mid + 1
     lab = _components(lo + 1, pairs[last <= lo])
-    root = int(np.flatnonzero(lab == np.argmax(np.bincount(lab)))[0])
+    return int(np.flatnonzero(lab == np.argmax(np.bincount(lab)))[0])
+
+
+def join_times(t: np.ndarray, pairs: np.ndarray, root: int) -> np.ndarray:
+    """(n,) when each face of one crack (``t`` increasing, ``pairs`` its links) became part of the
+    crack started at face ``root``: the earliest time at which it is linked to the root through faces
+    failed by then, i.e. over the paths from the root the smallest latest failure on the path. A face
+    that failed next to the crack joined it when it failed; one that failed ahead of it joined when
+    the last ligament between them failed. inf for a face not linked to the root at all.
+
+    Vectorised: the minimax path runs along a minimum spanning tree of the links weighted by the rank
+    of their later face (``scipy.sparse.csgraph.minimum_spanning_tree``), and the largest rank on each
+    tree path from the root comes from pointer doubling over the tree's predecessors (log2 of its
+    depth numpy steps)."""
+    n = len(t)
+    if n == 0:
+        return np.zeros(0)
+    J = np.arange(n)
+    reached = np.zeros(n, bool)
+    reached[root] = True
+    if len(pairs):
+        w = pairs.max(axis=1).astype(float) + 1.0  # > 0: a zero weight would be no edge
+        tree = minimum_spanning_tree(coo_matrix((w, (pairs[:, 0], pairs[:, 1])), shape=(n, n)).tocsr())
+        order, pred = breadth_first_order(tree, root, directed=False, return_predecessors=True)
+        reached[order] = True
+        P = np.where(pred >= 0, pred, root)
+        while (P != root).any():  # J[v]: the largest rank from v up to (not including) P[v]
+            J, P = np.maximum(J, J[P]), P[P]
+        J = np.maximum(np.maximum(J, J[P]), root)
+    return np.where(reached, np.asarray(t, float)[J], np.inf)
+
+
+def grown_faces(t: np.ndarray, pairs: np.ndarray, initiation_faces: int = INITIATION_FACES) -> tuple[np.ndarray, int]:
+    """(bool mask of the faces the crack grew into, its root face) for one crack's faces, ``t``
+    increasing, ``pairs`` its links: the root of :func:`initiation_face`; grown: the faces that
+    failed when they were already linked to the crack (:func:`join_times` no later than their
+    failure). The others failed ahead of the crack and joined it later; they belong to it all the
+    same (its direction, length, speed and branching use every face)."""
+    root = initiation_face(t, pairs, initiation_faces)
+    return join_times(t, pairs, root) <= t, root
+
+
+def coalescence_events(q, q0, xyz, t, tj, h, pairs, link_factor: float = LINK_FACTOR,
+                       min_faces: int = COALESCENCE_MIN_FACES) -> tuple[list, list]:
+    """(events, the faces of each event's part) of one crack: in-plane points ``q``, its initiation
+    point ``q0``, centroids ``xyz``, failure times ``t`` (increasing), join times ``tj``
+    (:func:`join_times`), face sizes ``h``, links ``pairs``. A part: faces that failed before they
+    were linked to the crack, linked among themselves and joining it at the same time; an event: a
+    part of at least ``min_faces`` faces whose farthest face lay more than one link distance
+    (``link_factor`` x the largest face size of the part and its ligament) beyond the crack's length
+    just before it joined (the module docstring has the fields). Events in the order they linked."""
+    n = len(t)
+    ahead = tj > t
+    if not ahead.any():
+        return [], []
+    r = np.linalg.norm(q - q0, axis=1)
     i, j = pairs[:, 0], pairs[:, 1]
-    fwd = t[i] <= t[j]
-    bwd = t[j] <= t[i]
-    g = coo_matrix((np.ones(int(fwd.sum() + bwd.sum())), (np.r_[i[fwd], j[bwd]], np.r_[j[fwd], i[bwd]])),
-                   shape=(n, n)).tocsr()
-    grown = np.zeros(n, bool)
-    grown[breadth_first_order(g, root, directed=True, return_predecessors=False)] = True
-    return grown, root
+    lab = _components(n, pairs[ahead[i] & ahead[j] & (tj[i] == tj[j])])
+    idx = np.flatnonzero(ahead)
+    _, g, count = np.unique(lab[idx], return_inverse=True, return_counts=True)
+    group = np.full(n, -1)
+    group[idx] = g
+    tau = np.empty(count.size)
+    tau[g] = tj[idx]
+    r_far = np.full(count.size, -np.inf)
+    np.maximum.at(r_far, g, r[idx])
+    h_max = np.zeros(count.size)
+    np.maximum.at(h_max, g, h[idx])
+    # the ligament of a part: the faces linked to it that failed when it joined
+    lig = np.vstack([np.c_[group[a[m]], b[m]] for a, b in ((i, j), (j, i))
+                     for m in [ahead[a] & ~ahead[b] & (t[b] == tj[a])]])
+    np.maximum.at(h_max, lig[:, 0], h[lig[:, 1]])
+    o = np.argsort(tj, kind="stable")
+    tj_o, L_o = tj[o], np.maximum.accumulate(r[o])  # L_o[k]: the crack's length once face o[k] joined
+
+    def length_at(time, side: str = "right"):  # the crack's length at ``time`` ("left": just before it)
+        k = np.searchsorted(tj_o, time, side=side) - 1
+        return np.where(k >= 0, L_o[np.maximum(k, 0)], 0.0)
+
+    before = length_at(tau, "left")
+    is_event = (count >= min_faces) & (r_far - before > link_factor * h_max * (1 + 1e-9))
+    events, members = [], []
+    for e in np.flatnonzero(is_event)[np.argsort(tau[is_event], kind="stable")]:  # few: one per event
+        part = np.flatnonzero(group == e)
+        ligament = np.unique(lig[lig[:, 0] == e, 1])
+        t_nuc = float(t[part].min())
+        nuc = part[t[part] == t_nuc]
+        crack_before = tj < tau[e]
+        q_lig, q_nuc = q[ligament].mean(axis=0), q[nuc].mean(axis=0)
+        events.append({
+            "time_s": float(tau[e]), "point_m": xyz[ligament].mean(axis=0).tolist(),
+            "radius_m": float(np.linalg.norm(q_lig - q0)),
+            "gap_m": float(cKDTree(q[crack_before]).query(q[part])[0].min()) if crack_before.any() else math.nan,
+            "nucleation_time_s": t_nuc, "nucleation_point_m": xyz[nuc].mean(axis=0).tolist(),
+            "ahead_m": float(np.linalg.norm(q_nuc - q0) - length_at(t_nuc)),
+            "n_faces": int(part.size), "part_radius_m": [float(r[part].min()), float(r[part].max())],
+            "length_before_m": float(before[e]), "length_after_m": float(length_at(tau[e])),
+            "length_jump_m": float(length_at(tau[e]) - before[e]),
+        })
+        members.append(part)
+    return events, members
+
+
+def _stretch(t, length, window: float, min_growth: float, kind: str, event, sign: float = 1.0,
+             start: float | None = None) -> tuple[dict, dict]:
+    """(descriptor, speeds) of one continuous stretch: ``t`` increasing (one value per failure
+    time), ``length`` the running maximum of ``sign`` x the distance from the crack's start (sign -1:
+    a near end, growing back towards the start; its ``length_m`` are given as distances), ``start``
+    as :func:`tip_speed`'s."""
+    v = tip_speed(t, length, window, min_growth, start)
+    v["length_m"] = sign * v["length_m"]
+    growth = float(length[-1] - (length[0] if start is None else start)) if len(length) else 0.0
+    return ({"kind": kind, "event": event, "start_time_s": float(t[0]), "end_time_s": float(t[-1]),
+             "growth_m": growth, "window_m": min(window, growth) if len(v["time_s"]) else math.nan}, v)
+
+
+def _per_time(t, length):
+    """The last value of each failure time of ``t`` (increasing) and ``length``."""
+    last = np.r_[t[1:] != t[:-1], True]
+    return t[last], length[last]
+
+
+def _speed_columns(stretches: list) -> dict:
+    """The stretches' speeds one after the other (those with a speed), a row of NaN (``stretch``
+    -1) between two, so that a line plot of time_s against speed_m_s does not join them."""
+    keys = ("time_s", "length_m", "speed_m_s")
+    cols = {k: [] for k in keys + ("stretch",)}
+    for m, (_, v) in enumerate(stretches):
+        if not len(v["time_s"]):
+            continue
+        if cols["stretch"]:
+            for k in keys:
+                cols[k].append([np.nan])
+            cols["stretch"].append([-1])
+        for k in keys:
+            cols[k].append(v[k])
+        cols["stretch"].append(np.full(len(v["time_s"]), m))
+    return {k: (np.concatenate(c) if c else np.zeros(0)).astype(np.int64 if k == "stretch" else float)
+            for k, c in cols.items()}
 
 
 def crack_kinematics(xyz, t, h, axes: np.ndarray, *, fit_length: float | None = None, notch_direction=None,
@@ -317,22 +485,25 @@ def crack_kinematics(xyz, t, h, axes: np.ndarray, *, fit_length: float | None = 
     """(numbers, series) of one crack's faces (any order)."""
     order = np.argsort(t, kind="stable")
     xyz, t, h = xyz[order], t[order], h[order]
-    grown, root = grown_faces(t, link_pairs(xyz, h, link_factor))
-    n_all = len(t)
-    xyz, t, h = xyz[grown], t[grown], h[grown]  # the root is the first of them
+    pairs = link_pairs(xyz, h, link_factor)
+    root = initiation_face(t, pairs)
+    tj = join_times(t, pairs, root)
+    grown = tj <= t
     q = xyz @ axes[:2].T
-    first = t == t[0]
+    first = grown & (t == t[root])
     p0, q0 = xyz[first].mean(axis=0), q[first].mean(axis=0)
     r = np.linalg.norm(q - q0, axis=1)
-    length = np.maximum.accumulate(r)
     hc = float(np.median(h))
+    link = link_factor * hc
+    o = np.lexsort((t, tj))  # the faces in the order they joined the crack
+    length = np.maximum.accumulate(r[o])
     L = float(length[-1])
     fit = L if fit_length is None else float(fit_length)
     d, n_fit, rms = fit_direction(q, q0, fit)
     angle = math.degrees(math.atan2(d[1], d[0]))
     out = {
-        "n_faces": int(n_all), "n_grown_faces": int(len(t)), "face_size_m": hc,
-        "initiation_time_s": float(t[0]), "initiation_point_m": p0.tolist(), "end_time_s": float(t[-1]),
+        "n_faces": int(len(t)), "n_grown_faces": int(grown.sum()), "face_size_m": hc,
+        "initiation_time_s": float(t[root]), "initiation_point_m": p0.tolist(), "end_time_s": float(t[-1]),
         "direction": (d[0] * axes[0] + d[1] * axes[1]).tolist(), "angle_deg": angle,
         "fit_length_m": fit, "fit_faces": n_fit, "fit_rms_offset_m": rms,
     }
@@ -342,20 +513,45 @@ def crack_kinematics(xyz, t, h, axes: np.ndarray, *, fit_length: float | None = 
             out["angle_to_notch_deg"] = float((angle - math.degrees(math.atan2(nd[1], nd[0])) + 180.0) % 360.0 - 180.0)
         else:
             out["angle_to_notch_deg"] = math.nan  # the notch direction is normal to the plane
-    last = np.r_[t[1:] != t[:-1], True]  # one length per failure time
-    speed = tip_speed(t, length, smoothing_faces * hc)
-    v = speed["speed_m_s"]
-    vmax = float(np.nanmax(v)) if np.isfinite(v).any() else math.nan
-    events, fronts = branching_events(q, xyz, t, h, r, shell_faces * hc, link_factor)
+    events, parts = coalescence_events(q, q0, xyz, t, tj, h, pairs, link_factor)
+    # tip speed over the continuous stretches: the crack's front from its start to the first
+    # coalescence; after each, the front from the part's far end (from its nucleation, through the
+    # link, to the next coalescence); each part's near end from its nucleation to its link
+    w = smoothing_faces * hc
+    links = np.array([e["time_s"] for e in events])
+    stretch_of = np.searchsorted(links, tj, side="right")  # a grown face: the stretch it grew in
+    stretches = []
+    for k in range(len(events) + 1):  # one per coalescence
+        on = grown & (stretch_of == k)
+        if k:
+            on[parts[k - 1]] = True
+        idx = np.flatnonzero(on)  # increasing failure time
+        if not idx.size:
+            continue
+        tv, Lv = _per_time(t[idx], np.maximum.accumulate(r[idx]))
+        stretches.append(_stretch(tv, Lv, w, link, "front", k - 1 if k else None, start=None if k else 0.0))
+    for k, (e, part) in enumerate(zip(events, parts)):
+        near = _stretch(*_per_time(t[part], np.maximum.accumulate(-r[part])), w, link, "ahead_near_end", k, -1.0)
+        stretches.append(near)
+    for k, (e, part) in enumerate(zip(events, parts)):  # its ends before the link
+        t_end = e["time_s"]
+        vs = np.concatenate([v["speed_m_s"][v["time_s"] <= t_end] for st, v in stretches if st["event"] == k])
+        e["speed_max_m_s"] = float(np.nanmax(vs)) if np.isfinite(vs).any() else math.nan
+    v_all = np.concatenate([s[1]["speed_m_s"] for s in stretches]) if stretches else np.zeros(0)
+    vmax = float(np.nanmax(v_all)) if np.isfinite(v_all).any() else math.nan
+    bevents, fronts = branching_events(q[o], xyz[o], tj[o], h[o], r[o], shell_faces * hc, link_factor)
     out.update({
         "length_final_m": L,
         "speed_max_m_s": vmax,
-        "speed_mean_m_s": float(L / (t[-1] - t[0])) if t[-1] > t[0] else math.nan,
-        "speed_smoothing_m": min(smoothing_faces * hc, L),
+        "speed_mean_m_s": float(L / (t[-1] - t[root])) if t[-1] > t[root] else math.nan,
+        "speed_smoothing_m": min(w, L),
         "speed_max_over_rayleigh": vmax / c_R if c_R else math.nan,
-        "n_branching_events": len(events), "branching_events": events,
+        "n_branching_events": len(bevents), "branching_events": bevents,
+        "n_coalescence_events": len(events), "coalescence_events": events,
     })
-    series = {"length": {"time_s": t[last], "length_m": length[last]}, "speed": speed,
+    cols = _speed_columns(stretches)
+    tu, Lu = _per_time(tj[o], length)
+    series = {"length": {"time_s": tu, "length_m": Lu}, "speed": cols, "stretches": [s[0] for s in stretches],
               "fronts_per_shell": fronts, "shell_m": shell_faces * hc}
     return out, series
 
@@ -409,12 +605,13 @@ def analyse(log: FailureLog, *, plane=None, notch_direction=None, fit_length: fl
         **speeds,
         "crack_speed_max_over_rayleigh": max(vmax) / c_R if vmax and c_R else math.nan,
         "n_branching_events": int(sum(c["n_branching_events"] for c in cracks)),
+        "n_coalescence_events": int(sum(c["n_coalescence_events"] for c in cracks)),
         "cracks": cracks,
         "method": {"link_factor": link_factor, "link_time_s": link_time, "min_crack_faces": min_faces,
                    "face_size": "sqrt(2 x face area)", "fit_length_m": fit_length,
                    "speed_smoothing_faces": smoothing_faces, "branch_shell_faces": BRANCH_SHELL_FACES,
                    "branch_persist_shells": BRANCH_PERSIST, "min_front_faces": MIN_FRONT_FACES,
-                   "initiation_faces": INITIATION_FACES},
+                   "initiation_faces": INITIATION_FACES, "coalescence_min_faces": COALESCENCE_MIN_FACES},
     }
     series = {"time": t, "q": xyz @ axes[:2].T, "label": label, "axes": axes, "plane": name, "cracks": crack_series}
     return block, series
@@ -484,8 +681,8 @@ def report(run_dir, *, plane=None, notch_direction="auto", fit_length=None, link
 
 
 def _series_json(c: dict) -> dict:
-    return {"id": c["id"], "length": c["length"], "speed": c["speed"], "shell_m": c["shell_m"],
-            "fronts_per_shell": c["fronts_per_shell"]}
+    return {"id": c["id"], "length": c["length"], "speed": c["speed"], "stretches": c["stretches"],
+            "shell_m": c["shell_m"], "fronts_per_shell": c["fronts_per_shell"]}
 
 
 def crack_summary(out, summary: dict, plots: bool = False, log=print) -> dict:
@@ -519,7 +716,8 @@ def describe(block: dict) -> list[str]:
         speed += f" = {v / cR:.2f} c_R (c_R = {cR:.4g} m/s)"
     return [f"cracks: {n} from {block['n_failed_faces']} failed faces ({block['source']}); angle(s) "
             f"{angles or 'n/a'} deg {block['crack_angle_measured']}; {speed}; "
-            f"{block['n_branching_events']} branching event(s)"]
+            f"{block['n_branching_events']} branching event(s); {block.get('n_coalescence_events', 0)} "
+            "coalescence event(s)"]
 
 
 def _vector(text: str):
