@@ -270,7 +270,8 @@ class Run:
         self.log(f"  {StableStep(**self.stable_info).describe()}; dt = {self.dt:.4g} s "
                  f"(safety factor {self.dt / self.stable_info['dt_stable']:.3f})")
         self.results = ResultsFile(self.out / "results.h5", sc, system, self.sections.positions, spec.section_axis,
-                                   gdem_fracture.__version__, extras=extras)
+                                   gdem_fracture.__version__, extras=extras,
+                                   provenance={"overrides": list(sc.overrides)} if sc.overrides else None)
         for r in self.series_recorders:
             if r.labels():
                 self.results.f[f"series/{r.name}"].attrs["names"] = r.labels()

@@ -312,3 +312,4 @@ class Scenario:
     contact: "ContactSpec | None" = None  # [contact]: general contact among free surfaces (None: off)
     source: Path | None = None
     document: dict = field(default_factory=dict)  # the validated TOML document, stored in results
+    overrides: tuple = ()  # the ``section.key=value`` changes applied to the file (--set, or from Python)

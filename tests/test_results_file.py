@@ -219,3 +219,16 @@ def test_append_costs_microseconds(tmp_path):
     assert per_record < 200e-6, f"{per_record * 1e6:.0f} us per record"  # ~3 us here; the old path ~3000 us
     assert _rows_on_disk(tmp_path / "r.h5") == 2000
     assert set(EXTRAS) <= set(res.buffers)
+
+
+def test_overrides_given_from_python_are_in_the_results_file(tmp_path):
+    """Simulation.from_toml(path, overrides) records its overrides, not the process's argv."""
+    import gdem_fracture as gf
+
+    rod = Path(__file__).resolve().parents[1] / "scenarios" / "thesis_rod_longitudinal.toml"
+    sim = gf.Simulation.from_toml(rod, {"time.end": 2e-6, "time.output_interval": 1e-6, "output.plots": False})
+    sim.run(out=tmp_path / "run", progress=False)
+    with h5py.File(tmp_path / "run" / "results.h5", "r") as f:
+        given = json.loads(f.attrs["overrides"])
+    assert [o.split("=")[0] for o in given] == ["time.end", "time.output_interval", "output.plots"]
+    assert float(given[0].split("=")[1]) == 2e-6

@@ -350,34 +350,44 @@ def _mesh_profile(polygons, thickness, layers, h_max, h_min, box_field, optimize
                 f.setNumber(b, k, float(v))
             f.setAsBackgroundMesh(b)
         _generate(layers)
-        types = set(int(t) for t in gmsh.model.mesh.getElementTypes(3))
-        if types != {4}:  # 4 = linear tet; 6 = prism, 5 = hexahedron, 7 = pyramid
-            raise RuntimeError(f"gmsh produced volume element types {sorted(types)}, expected tets only")
+        return _collect_mesh(volumes, polygons, thickness, layers)
 
-        index, points = mesh_nodes()
 
-        tets, vol_id = [], []
-        for k, v in enumerate(volumes):
-            _, tn = gmsh.model.mesh.getElementsByType(4, v)
-            t = index[tn.astype(np.int64).reshape(-1, 4)]
-            tets.append(t)
-            vol_id.append(np.full(t.shape[0], k, np.int64))
-        tets, vol_id = np.concatenate(tets), np.concatenate(vol_id)
+def _collect_mesh(volumes, polygons, thickness, layers) -> dict:
+    """The generated mesh of the current gmsh model (inside its session): ``points``, ``tets``
+    (gmsh numbering removed), ``faces`` (bbox, triangles) per surface entity with the nodes of
+    axis-aligned plane entities snapped onto their exact plane, ``tet_volume_entity`` (the
+    index in ``volumes`` of each tet's volume); layered meshes get their z snapped to the layers."""
+    import gmsh
 
-        scale = float(np.ptp(points, axis=0).max())
-        tol = _REL_TOL * scale
-        faces = []
-        for _, tag in gmsh.model.getEntities(2):
-            bb = np.array(gmsh.model.getBoundingBox(2, tag), dtype=np.float64)
-            _, tri = gmsh.model.mesh.getElementsByType(2, tag)
-            tri = index[tri.astype(np.int64).reshape(-1, 3)]
-            # snap the nodes of an axis-aligned plane entity onto the exact plane
-            for k in range(3):
-                if bb[k + 3] - bb[k] <= tol:
-                    v = _exact(bb[k], polygons, thickness, k)
-                    bb[k] = bb[k + 3] = v
-                    points[np.unique(tri), k] = v
-            faces.append((bb, tri))
+    types = set(int(t) for t in gmsh.model.mesh.getElementTypes(3))
+    if types != {4}:  # 4 = linear tet; 6 = prism, 5 = hexahedron, 7 = pyramid
+        raise RuntimeError(f"gmsh produced volume element types {sorted(types)}, expected tets only")
+
+    index, points = mesh_nodes()
+
+    tets, vol_id = [], []
+    for k, v in enumerate(volumes):
+        _, tn = gmsh.model.mesh.getElementsByType(4, v)
+        t = index[tn.astype(np.int64).reshape(-1, 4)]
+        tets.append(t)
+        vol_id.append(np.full(t.shape[0], k, np.int64))
+    tets, vol_id = np.concatenate(tets), np.concatenate(vol_id)
+
+    scale = float(np.ptp(points, axis=0).max())
+    tol = _REL_TOL * scale
+    faces = []
+    for _, tag in gmsh.model.getEntities(2):
+        bb = np.array(gmsh.model.getBoundingBox(2, tag), dtype=np.float64)
+        _, tri = gmsh.model.mesh.getElementsByType(2, tag)
+        tri = index[tri.astype(np.int64).reshape(-1, 3)]
+        # snap the nodes of an axis-aligned plane entity onto the exact plane
+        for k in range(3):
+            if bb[k + 3] - bb[k] <= tol:
+                v = _exact(bb[k], polygons, thickness, k)
+                bb[k] = bb[k + 3] = v
+                points[np.unique(tri), k] = v
+        faces.append((bb, tri))
     if layers:
         dz = thickness / layers
         k = np.rint(points[:, 2] / dz)

@@ -30,9 +30,9 @@ import math
 import numpy as np
 
 from gdem_fracture.errors import InputError
-from gdem_fracture.mesh.beams import (_exact, _expect_nonempty, _finish, _generate, _layers, _positive,
+from gdem_fracture.mesh.beams import (_collect_mesh, _expect_nonempty, _finish, _generate, _layers, _positive,
                                       _REL_TOL, _sort_by, MIN_QUALITY)
-from gdem_fracture.mesh.gmsh_common import fixed_settings, mesh_nodes
+from gdem_fracture.mesh.gmsh_common import fixed_settings
 from gdem_fracture.mesh.gmsh_session import GmshSession
 from gdem_fracture.mesh.quality import radius_ratio
 from gdem_fracture.mesh.tet_mesh import PhysicalGroup, TetMesh
@@ -241,32 +241,7 @@ def _mesh_plate(profile, thickness, layers, h_max, h_min, box_field, jitter, opt
         if background is not None:
             f.setAsBackgroundMesh(background)
         _generate(layers)
-        types = set(int(t) for t in gmsh.model.mesh.getElementTypes(3))
-        if types != {4}:
-            raise RuntimeError(f"gmsh produced volume element types {sorted(types)}, expected tets only")
-        index, points = mesh_nodes()
-        tets = np.concatenate([index[gmsh.model.mesh.getElementsByType(4, v)[1].astype(np.int64).reshape(-1, 4)]
-                               for v in volumes])
-        tol = _REL_TOL * float(np.ptp(points, axis=0).max())
-        faces = []
-        for _, tag in gmsh.model.getEntities(2):
-            bb = np.array(gmsh.model.getBoundingBox(2, tag), dtype=np.float64)
-            _, tri = gmsh.model.mesh.getElementsByType(2, tag)
-            tri = index[tri.astype(np.int64).reshape(-1, 3)]
-            for k in range(3):  # snap the nodes of an axis-aligned plane entity onto the exact plane
-                if bb[k + 3] - bb[k] <= tol:
-                    v = _exact(bb[k], [profile], thickness, k)
-                    bb[k] = bb[k + 3] = v
-                    points[np.unique(tri), k] = v
-            faces.append((bb, tri))
-    if layers:
-        dz = thickness / layers
-        k = np.rint(points[:, 2] / dz)
-        if np.abs(points[:, 2] - k * dz).max() > 1e-6 * dz:
-            raise RuntimeError("extruded mesh has nodes between the layers")
-        points[:, 2] = k * dz
-        points[k == layers, 2] = thickness
-    return {"points": points, "tets": tets, "faces": faces, "tet_volume_entity": np.zeros(len(tets), np.int64)}
+        return _collect_mesh(volumes, [profile], thickness, layers)
 
 
 def _jitter(points: np.ndarray, tets: np.ndarray, fixed: np.ndarray, fraction: float, seed: int) -> np.ndarray:

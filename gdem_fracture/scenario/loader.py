@@ -1202,7 +1202,9 @@ def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:
         source = path.resolve()
     except (OSError, RuntimeError):
         source = path
-    return parse_scenario(document, source.parent, source=source)
+    scene = parse_scenario(document, source.parent, source=source)
+    return dataclasses.replace(scene, overrides=tuple(str(o) for o in ([overrides] if isinstance(overrides, str)
+                                                                       else overrides or ())))
 
 
 __all__ = ["load_scenario", "parse_scenario", "read_toml"]
