@@ -206,6 +206,24 @@ def test_fits_recover_the_constants():
     assert m.c_tet == pytest.approx(80e-9) and m.c_byte == pytest.approx(1 / 3e9, rel=1e-6)
 
 
+def test_a_timed_exchange_keeps_the_ranks_imbalance_out_of_the_latency():
+    """A 2-rank step 5 ms slower than its compute (imbalance, a shared memory bus) with a halo
+    exchange timed on its own at 20 us: c_lat comes from the exchange, not from the step."""
+    c_tet, T, B = 100e-9, 5e5, 4e4
+    exchange = 20e-6
+    step = c_tet * T + 5e-3
+    sample = {"step_seconds": step, "ranks": 2, "tets_max": T, "halo_bytes_max": B, "neighbours_max": 1}
+    measured = {"one_rank": [{"step_seconds": c_tet * 2 * T, "tets": 2 * T}], "multi_rank": [sample]}
+    residual = cm.model_from_measured(measured, "particle", "shm")
+    assert residual.c_lat > 4e-3  # the step's residual read as latency
+    measured["multi_rank"] = [dict(sample, exchange_seconds=exchange)]
+    timed = cm.model_from_measured(measured, "particle", "shm")
+    assert timed.c_lat == pytest.approx(exchange - cm.MACHINES["shm"].c_byte * B, rel=1e-9)
+    assert "timed on their own" in timed.source
+    text = "\n".join(cm._measured_check(measured, {"particle": {"shm": timed}}))
+    assert "speed-up over 1 rank" in text and "imbalance" in text
+
+
 def _study(P=(4, 16)):
     rows = []
     for p in P:
