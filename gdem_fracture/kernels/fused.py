@@ -75,6 +75,9 @@ DEPTH = 4
 # deep passes gained nothing (FusedStepper.advance with ``deep`` off / on, 1 thread: 8,232 tets
 # 57 / 62 ns per tet-step, 30,000 tets 137 / 105).
 DEEP_MIN_BLOCKS = 16
+# A rank's fused sweep (FusedStepper._run_split) sweeps its blocks away from the halo in this many
+# pieces and lets MPI progress the messages between them.
+HALO_PIECES = 4
 
 
 @nb.njit(inline="always", cache=True)
@@ -332,6 +335,9 @@ class FusedStepper:
         g = sy.geometry
         S = u.shape[1] // 4  # the row length of this layout (padded or the mesh's own)
         first, rest = halo.blocks(nodes % S)
+        # the other blocks in a few pieces, the messages' progress polled between them (MPI moves a
+        # message too large to be sent eagerly only inside MPI calls)
+        pieces = [c for c in np.array_split(rest, min(HALO_PIECES, max(1, rest.size))) if c.size]
         sweep_blocks = self.kernels.sweep_blocks
         tail = (g.grad, g.volume, pfix, self.inv_m4, sy.lam, sy.mu, sy.corotational, self.params, h, dt)
         halo.start(u, S)
@@ -341,7 +347,9 @@ class FusedStepper:
             sweep_blocks(src, dst, v, *tail, first, staged)
             _after_sweep(k, dst, v, inv_m, h, dt, nodes, unit, ptr, amps, work, asum)
             halo.start(dst, S)
-            sweep_blocks(src, dst, v, *tail, rest, staged)
+            for c in pieces:
+                sweep_blocks(src, dst, v, *tail, c, staged)
+                halo.progress()
             halo.finish(dst, S)
         return n % 2
 

@@ -60,6 +60,7 @@ class HaloExchange:
         from mpi4py import MPI
 
         self._waitall = MPI.Request.Waitall
+        self._testall = MPI.Request.Testall
 
     def _layout(self, S):
         """The (recv, send) node indices in a layout of row length S (None: the mesh's own)."""
@@ -77,6 +78,11 @@ class HaloExchange:
         for (q, _, buf), idx in zip(self.send, send_idx):
             np.take(u, idx, axis=1, out=buf)
             self._reqs.append(self.comm.Isend(buf, dest=q, tag=17))
+
+    def progress(self) -> None:
+        """Let MPI move the posted messages on (a test that does not wait)."""
+        if self._reqs:
+            self._testall(self._reqs)
 
     def finish(self, u: np.ndarray, S: int | None = None) -> None:
         """Wait for the messages and put the ghosts' displacements into u."""
