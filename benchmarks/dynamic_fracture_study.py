@@ -62,7 +62,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import gdem_fracture as gf  # noqa: E402
 from gdem_fracture.analysis.cracks import analyse, cluster_faces, fit_direction, read_failure_log  # noqa: E402
-from error_vs_time import git_version, load_average, machine  # noqa: E402
+from error_vs_time import doc_args as _doc_args, git_version, load_average, machine  # noqa: E402
 
 DOC = ROOT / "docs" / "dynamic-fracture.md"
 FIGURES = ROOT / "docs" / "figures" / "dynamic"
@@ -921,15 +921,7 @@ def write_doc(path: Path, figures: Path, rows: dict, command: str, started: str,
 # ============================================================================ main
 def doc_args(argv: list[str]) -> list[str]:
     """The command's arguments as the doc names them: without --work/--doc/--figures DIR, --reuse, --no-write."""
-    out, skip = [], False
-    for a in argv:
-        if skip:
-            skip = False
-        elif a in ("--work", "--doc", "--figures"):
-            skip = True
-        elif not (a.split("=")[0] in ("--work", "--doc", "--figures") or a in ("--reuse", "--no-write")):
-            out.append(a)
-    return out
+    return _doc_args(argv, ("--work", "--doc", "--figures"), ("--reuse", "--no-write"))
 
 
 def make_figures(rows: dict, figures: Path) -> dict:

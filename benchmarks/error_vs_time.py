@@ -386,15 +386,16 @@ def write_doc(path: Path, rows: list[dict], command: str, started: str, loads: t
 
 
 # ============================================================================ main
-def doc_args(argv: list[str]) -> list[str]:
-    """The command's arguments as the doc names them: without --out DIR, --no-write, --doc PATH."""
+def doc_args(argv: list[str], valued=("--out", "--doc"), flags=("--no-write",)) -> list[str]:
+    """The command's arguments as the doc names them: without the options in ``valued`` (and
+    their value: ``--out DIR`` or ``--out=DIR``) and the ``flags``."""
     out, skip = [], False
     for a in argv:
         if skip:
             skip = False
-        elif a in ("--out", "--doc"):
+        elif a in valued:
             skip = True
-        elif not (a.startswith("--out=") or a.startswith("--doc=") or a == "--no-write"):
+        elif not (a.split("=")[0] in valued or a in flags):
             out.append(a)
     return out
 

@@ -104,17 +104,9 @@ def worker(element_size: float, steps: int, staged: bool) -> None:
 
 
 def machine_text() -> str:
-    import platform
+    from error_vs_time import machine
 
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{os.cpu_count()} cores, {cpu}, {platform.system()}"
+    return machine()
 
 
 def _speedups(rows: list[dict]) -> tuple[float, float]:
