@@ -59,6 +59,10 @@ def write_checkpoint(out: Path, *, scenario, dt: float, stable: dict, integ, k_o
         f.attrs["guard_last"] = integ._last_violation
         for name, arr in integ.system.history().items():
             f[f"history/{name}"] = arr
+        contact = getattr(integ, "_contact", None)
+        if contact is not None:  # general contact's pair history (gdem_fracture.contact)
+            for name, arr in contact.pair_state().items():
+                f[f"contact_pairs/{name}"] = arr
         f["deletions"] = np.array(integ.deletions, dtype=float).reshape(len(integ.deletions), -1) \
             if integ.deletions else np.zeros((0, 0))
         for name, values in buffers.items():
@@ -84,6 +88,8 @@ def read_checkpoint(out: Path) -> dict:
                 data["f_damping"] = f["state/f_damping"][...]
             data["impulse"], data["momentum"] = f["ledger/impulse"][...], f["ledger/momentum"][...]
             data["history"] = {k: f[f"history/{k}"][...] for k in f["history"]} if "history" in f else {}
+            if "contact_pairs" in f:
+                data["contact_pairs"] = {k: f[f"contact_pairs/{k}"][...] for k in f["contact_pairs"]}
             data["deletions"] = f["deletions"][...]
             data["buffers"] = {k: f[f"buffers/{k}"][...] for k in f["buffers"]}
             if "parallel" in f:  # written by a distributed run (gdem_fracture.parallel)
@@ -102,6 +108,8 @@ def restore(integ, data: dict) -> None:
     integ.system.restore_history(data["history"])
     if getattr(integ, "_contact", None) is not None:  # general contact: the free surface of the restored bonds
         integ._contact.surface_changed()
+        if "contact_pairs" in data:  # and the pairs in place then
+            integ._contact.set_pair_state(data["contact_pairs"])
     if data["u"].shape != s.u.shape:  # an adaptive system whose nodes split before the checkpoint
         s.u, s.v, s.f = (np.ascontiguousarray(data[k], dtype=np.float64) for k in ("u", "v", "f"))
         integ.inv_m = 1.0 / integ.system.mass

@@ -7,12 +7,24 @@ Opt-in (a scene without ``contact`` has none). The free surface is
   unbonded and deleted bonds (rebuilt when bonds are deleted: :meth:`GeneralContact.surface_changed`).
 
 A surface node that is behind a surface triangle of another tet (gap g < 0, |g| <= ``skin``), inside
-the triangle's projection, with its normal opposed to the triangle's, gets f = -k_c A_node g n
-(A_node: a third of its surface triangles' reference areas); the triangle's nodes take -f by the
-barycentric weights of the projection (momentum conserved exactly). A node is never in contact with
-a triangle of a tet that has the node's mesh vertex (its own tet; in particle mode the bonded
+the triangle's projection, with its normal opposed to the triangle's, is paired with it. The pair
+remembers the gap it began at, g0 (the first evaluation that sees the node behind the face), and
+the node's stiffness then, k = k_c A_node (A_node: a third of its surface triangles' reference
+areas); it pushes the node with f = -k e n, e = min(0, g - g0), and the triangle's nodes with -f by
+the barycentric weights of the projection (momentum conserved exactly). A node is never in contact
+with a triangle of a tet that has the node's mesh vertex (its own tet; in particle mode the bonded
 neighbours' copies of its vertex, and the faces of its deleted bonds, whose compression is the
-bond law's contact). The energy 1/2 k_c A_node g^2 is recoverable: the ledger's ``contact`` row.
+bond law's contact).
+
+Energy. The pair's potential 1/2 k e^2 is recoverable, and it is zero when the pair begins, however
+deep the node already is: a contact first seen at depth (a node that crossed the face within the
+step, a node whose normal test flips, a face exposed behind a node by a deletion, a node back
+inside the skin) creates no energy. A node that slides onto a neighbouring face keeps its
+penetration or less (e_new = max(g_new, e)); one that leaves every face's projection ends its
+pair. The potential such a switch or end drops is counted as lost (``energy_lost_J`` in the
+summary): the ledger's ``contact`` row is the pairs' potential plus what was lost, so it closes
+and the contact never creates energy. The pair history (face, g0, k per node) is kept in
+checkpoints (resume is bitwise).
 
 Broad phase: a hashed uniform cell grid (``kernels.contact.build_pairs``), candidates within
 2 x skin of a triangle's box, rebuilt when a surface node has moved more than skin / 2 since the
@@ -100,30 +112,38 @@ class GeneralContact:
         self.max_penetration = 0.0
         self.active = 0
         self.energy = 0.0
+        self.lost = 0.0  # potential dropped at pair switches and ends so far (J)
+        self.max_onset_depth = 0.0  # the deepest a pair began at (m)
         self._ref = np.ascontiguousarray(system.reference, dtype=np.float64)
         self.surface_changed()
 
     # ------------------------------------------------------------------ the free surface
     def _free_faces(self):
-        """(faces (nf, 3) system nodes, tet (nf,), reference areas (nf,))."""
+        """(faces (nf, 3) system nodes, tet (nf,), reference areas (nf,), keys (nf,) ascending: a
+        face's name that stays when the surface grows)."""
         s = self.system
         mesh = s.mesh
         if self.kind == "continuum":
             faces, tet, _ = boundary_faces(mesh.tets)
             faces = faces.astype(np.int64)
+            key = np.arange(faces.shape[0], dtype=np.int64)
         else:
             T = s.n_tets
             fa, tet = np.nonzero(s.assembly.face_table.coef == 0.0)
             faces = (FACE_NODES[fa] * T + tet[:, None]).astype(np.int64)
+            key = fa.astype(np.int64) * T + tet
         p = self._ref[:, faces]  # (3, nf, 3)
         c = np.cross(p[:, :, 1] - p[:, :, 0], p[:, :, 2] - p[:, :, 0], axis=0)
-        return faces, tet.astype(np.int64), 0.5 * np.linalg.norm(c, axis=0)
+        return faces, tet.astype(np.int64), 0.5 * np.linalg.norm(c, axis=0), key
 
     def surface_changed(self):
-        """Rebuild the free surface (bonds deleted, a checkpoint restored) and force a new pair list."""
+        """Rebuild the free surface (bonds deleted, a checkpoint restored) and force a new pair list;
+        the pairs in place go on (their nodes and faces stay on the surface as it grows)."""
         s = self.system
-        faces, tet, area = self._free_faces()
+        pairs = self.pair_state() if hasattr(self, "faces") else None
+        faces, tet, area, key = self._free_faces()
         self.faces = np.ascontiguousarray(faces)
+        self.face_key = key
         self.snodes = np.unique(faces)
         self.floc = np.ascontiguousarray(np.searchsorted(self.snodes, faces), dtype=np.int64)
         self.svert = np.ascontiguousarray(np.asarray(s.mesh_node)[self.snodes], dtype=np.int64)
@@ -133,6 +153,39 @@ class GeneralContact:
         self.ka = np.ascontiguousarray(self.penalty * self.node_area)
         self._normal = np.zeros((3, self.snodes.size))
         self._u_build = None
+        ns = self.snodes.size
+        self._pairs = [(np.full(ns, -1, dtype=np.int64), np.zeros(ns), np.zeros(ns)) for _ in range(2)]
+        if pairs is not None:
+            self.set_pair_state(pairs)
+
+    # ------------------------------------------------------------------ the pair history
+    def pair_state(self) -> dict[str, np.ndarray]:
+        """The pairs in place by name, not position: their system nodes, face keys, onset gaps and
+        stiffnesses (what a checkpoint keeps), with the energy lost so far."""
+        face, onset, k = self._pairs[0]
+        on = face >= 0
+        return {"node": self.snodes[on], "face_key": self.face_key[face[on]], "onset": onset[on].copy(),
+                "stiffness": k[on].copy(), "lost": np.array([self.lost]),
+                "max_penetration": np.array([self.max_penetration]), "max_onset_depth": np.array([self.max_onset_depth])}
+
+    def set_pair_state(self, data: dict) -> None:
+        """Put back pairs saved by :meth:`pair_state` (onto this free surface)."""
+        node = np.asarray(data["node"], dtype=np.int64)
+        fkey = np.asarray(data["face_key"], dtype=np.int64)
+        i = np.searchsorted(self.snodes, node)
+        j = np.searchsorted(self.face_key, fkey)
+        ok = (i < self.snodes.size) & (j < self.face_key.size)
+        ok[ok] = (self.snodes[i[ok]] == node[ok]) & (self.face_key[j[ok]] == fkey[ok])
+        if not ok.all():
+            raise RuntimeError(f"{int((~ok).sum())} contact pairs name a node or face no longer on the free surface")
+        face, onset, k = self._pairs[0]
+        face[:] = -1
+        onset[:] = 0.0
+        k[:] = 0.0
+        face[i], onset[i], k[i] = j, data["onset"], data["stiffness"]
+        self.lost = float(np.asarray(data["lost"]).ravel()[0])
+        self.max_penetration = float(np.asarray(data["max_penetration"]).ravel()[0])
+        self.max_onset_depth = float(np.asarray(data["max_onset_depth"]).ravel()[0])
 
     def row_sums(self) -> np.ndarray:
         """(N,) Gershgorin rows of the contact: 4 k_c A_node per node that is or may become a surface
@@ -162,17 +215,37 @@ class GeneralContact:
         self.n_builds += 1
 
     def forces(self, u, f) -> float:
-        """The contact forces at displacement u added into f; returns their energy (J)."""
+        """The contact forces at displacement u added into f, the pairs' history moved on; returns
+        the ledger's contact energy (J): the pairs' potential plus the energy lost so far."""
         if self.snodes.size == 0:
-            return 0.0
-        if self._u_build is None or kc.max_moved2(u, self.snodes, self._u_build) > (0.5 * self.skin) ** 2:
-            self._build(u)
-        e, n, deepest = kc.contact_forces(self._ref, u, f, self.snodes, self.faces, self.floc, self.ptr, self.cand,
-                                          self.ka, self.skin, COS_MAX, BARYCENTRIC_TOL, self._normal)
+            return self.lost
+        e, n, deepest, lost = self._evaluate(u, f, self._pairs[1])
+        self._pairs.reverse()  # the new history is the current one
+        self.lost += lost
         self.energy, self.active = e, n
         if deepest > self.max_penetration:
             self.max_penetration = deepest
-        return e
+        face, onset, _ = self._pairs[0]
+        if face.size:
+            depth = -float(onset.min())
+            if depth > self.max_onset_depth:
+                self.max_onset_depth = depth
+        return e + self.lost
+
+    def peek(self, u, f) -> float:
+        """The same forces into f without moving the history on (a recorder's second look at the
+        state the step left: the same forces the step used); returns the pairs' potential (J)."""
+        if self.snodes.size == 0:
+            return 0.0
+        ns = self.snodes.size
+        return self._evaluate(u, f, (np.zeros(ns, dtype=np.int64), np.zeros(ns), np.zeros(ns)))[0]
+
+    def _evaluate(self, u, f, out):
+        if self._u_build is None or kc.max_moved2(u, self.snodes, self._u_build) > (0.5 * self.skin) ** 2:
+            self._build(u)
+        face, onset, k = self._pairs[0]
+        return kc.contact_forces(self._ref, u, f, self.snodes, self.faces, self.floc, self.ptr, self.cand, self.ka,
+                                 self.skin, COS_MAX, BARYCENTRIC_TOL, self._normal, face, onset, k, *out)
 
     def describe(self) -> str:
         return (f"node-to-face penalty contact of the free surfaces, k_c = {self.penalty:.3g} N/m^3, "
@@ -184,7 +257,8 @@ class GeneralContact:
                 "skin_m": self.skin, "tet_size_m": self.h, "friction": self.friction,
                 "surface_nodes": int(self.snodes.size), "surface_faces": int(self.faces.shape[0]),
                 "pair_list_builds": self.n_builds, "active_pairs_last": int(self.active),
-                "max_penetration_m": self.max_penetration, "max_penetration_rel": self.max_penetration / self.h}
+                "max_penetration_m": self.max_penetration, "max_penetration_rel": self.max_penetration / self.h,
+                "max_onset_depth_m": self.max_onset_depth, "energy_lost_J": self.lost}
 
 
 __all__ = ["GeneralContact", "validate", "tet_size", "PENALTY_MULTIPLE", "SKIN_FRACTION"]

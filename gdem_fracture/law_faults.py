@@ -47,14 +47,15 @@ def _law_label(law) -> str:
     return f"bond law '{law.name}'{_law_where(law)}"
 
 
-def bond_openings(system, u, idx) -> np.ndarray:
+def bond_openings(system, u, idx, in_frame: bool | None = None) -> np.ndarray:
     """(k, 3, 3) openings the law sees at bonds ``idx``, per node pair: (dn, ds1, ds2) in the bond
     frame (the mid-surface frame of the generated kernels), or global (dx, dy, dz) for a
-    frame-free law; owner view (partner minus owner)."""
+    frame-free law (``in_frame`` True: in the bond frame whatever the law); owner view (partner
+    minus owner)."""
     nodes = system.assembly.bonds.nodes[idx]
     q, p = nodes[:, 0, :], nodes[:, 1, :]  # (k, 3)
     d = u[:, p] - u[:, q]  # (3, k, 3)
-    if system.law.frame_free:
+    if system.law.frame_free if in_frame is None else not in_frame:
         return np.moveaxis(d, 0, -1)
     X = system.reference
     m = X[:, q] + 0.5 * (u[:, q] + u[:, p])

@@ -244,6 +244,9 @@ class ParticleSystem:
             ft.coef[fa, t] = 0.0
         w = b.area[idx] / 3.0
         info = self._info[idx]
+        if self.contact.shape[1]:  # the part of the bond's elastic energy its faces' contact holds on to
+            info = info.copy()
+            info[:, 1] -= self.contact_held(u, idx)
         centroid = b.centroids(self.reference.T)[idx]
         dn, ds = info[:, 2], info[:, 3]
         total = np.hypot(np.maximum(dn, 0.0), ds)
@@ -253,6 +256,16 @@ class ParticleSystem:
              float(ds[j]), float(mix[j]), float(w[j] * info[j, 0]), float(w[j] * info[j, 1]))
             for j in range(idx.size)
         ]
+
+    def contact_held(self, u, idx) -> np.ndarray:
+        """(k,) the compression-only contact energy the faces of bonds ``idx`` hold at u once
+        deleted, as the deletion rows count a bond's energies (J/m^2 summed over its three node
+        pairs, times area / 3): sum over the pairs of 1/2 k_c <-dn>^2 (the kernels' contact). A bond
+        deleted in compression passes this to the contact: it is not released."""
+        from gdem_fracture.law_faults import bond_openings
+
+        dn = np.minimum(bond_openings(self, u, idx, in_frame=True)[:, :, 0], 0.0)  # (k, 3)
+        return 0.5 * self.contact_stiffness * (dn * dn).sum(axis=1)
 
     # state beyond u, v, f that a checkpoint must carry
     def history(self) -> dict[str, np.ndarray]:

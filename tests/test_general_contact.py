@@ -139,17 +139,31 @@ def test_broad_phase_finds_the_brute_force_pairs(kind):
 
 
 def test_contact_forces_conserve_momentum_and_match_the_energy_gradient():
-    """On a random penetrating configuration: sum of forces 0, f = -dE/du on the penetrating nodes."""
+    """Pairs begun 2 um deep, then the upper block 20 um into the lower one (a random configuration
+    around it): sum of forces 0, f = -dE/du on the penetrating nodes (the pairs' history fixed)."""
     sim = gf.Simulation(mesh=two_blocks(), material=ALU, model=gf.Model(kind="continuum"), time=gf.Time(end=1e-6),
                         contact=gf.Contact())
     system = sim.build().system
     gc = system.general_contact
     rng = np.random.default_rng(3)
-    u = rng.normal(0.0, 1.0e-6, (3, system.n_nodes))
-    u[2, system.reference[2] > A + GAP / 2] -= GAP + 2.0e-5  # the upper block 20 um into the lower one
+    upper = system.reference[2] > A + GAP / 2
+    u0 = np.zeros((3, system.n_nodes))
+    u0[2, upper] -= GAP + 2.0e-6
+    f = np.zeros_like(u0)
+    assert gc.forces(u0, f) == 0.0 and not f.any()  # pairs begin with no force and no energy
+    begun = int((gc._pairs[0][0] >= 0).sum())
+    assert begun > 10 and gc.active == 0 and gc.summary()["max_onset_depth_m"] == pytest.approx(2.0e-6, rel=1e-6)
+    u = u0 + rng.normal(0.0, 1.0e-6, (3, system.n_nodes))
+    u[2, upper] -= 1.8e-5
     f = np.zeros_like(u)
-    e = gc.forces(u, f)
-    assert gc.active > 10 and e > 0.0
+    e = gc.peek(u, f)
+    assert gc.active == 0  # peek moves nothing on
+    f2 = np.zeros_like(u)
+    assert gc.forces(u, f2) == e and np.array_equal(f, f2)  # the same forces as the step's
+    assert gc.active > 10 and e > 0.0 and gc.lost == 0.0
+    # evaluating again at the same u with the history the first evaluation left: the same forces
+    f3 = np.zeros_like(u)
+    assert gc.forces(u, f3) == e and np.array_equal(f, f3) and gc.lost == 0.0
     assert np.abs(f.sum(axis=1)).max() < 1e-10 * np.abs(f).max()
     node = gc.snodes[np.argmax(np.abs(f[2, gc.snodes]))]
     h = 1e-9
@@ -157,8 +171,33 @@ def test_contact_forces_conserve_momentum_and_match_the_energy_gradient():
         up, dn = u.copy(), u.copy()
         up[c, node] += h
         dn[c, node] -= h
-        de = (gc.forces(up, np.zeros_like(u)) - gc.forces(dn, np.zeros_like(u))) / (2 * h)
+        de = (gc.peek(up, np.zeros_like(u)) - gc.peek(dn, np.zeros_like(u))) / (2 * h)
         assert f[c, node] == pytest.approx(-de, rel=1e-4, abs=1e-6 * np.abs(f).max())
+    # energy: 1/2 k (g - g0)^2 per pair, g0 the 2 um it began at (to the random part)
+    assert e == pytest.approx(0.5 * gc.ka[gc._pairs[0][0] >= 0].sum() * 1.8e-5 ** 2, rel=0.2)
+
+
+def test_a_pair_that_ends_at_depth_counts_its_energy_as_lost():
+    """The upper block pulled sideways off the lower one while pressed into it: the pairs of the
+    nodes that leave the lower block's top end; the potential they held is the contact's loss,
+    and the ledger's contact energy (potential + lost) does not jump."""
+    sim = gf.Simulation(mesh=two_blocks((0.0, 0.0)), material=ALU, model=gf.Model(kind="continuum"),
+                        time=gf.Time(end=1e-6), contact=gf.Contact())
+    system = sim.build().system
+    gc = system.general_contact
+    upper = system.reference[2] > A + GAP / 2
+    u = np.zeros((3, system.n_nodes))
+    u[2, upper] -= GAP + 1.0e-6
+    gc.forces(u, np.zeros_like(u))  # pairs begin 1 um deep
+    u[2, upper] -= 4.0e-6
+    held = gc.forces(u, np.zeros_like(u))
+    assert held > 0.0 and gc.lost == 0.0
+    u[0, upper] += 0.6 * A  # a rigid slide: 60 % of the upper block's nodes now off the lower top
+    total = gc.forces(u, np.zeros_like(u))
+    assert 0.0 < gc.lost < held and gc.energy < held
+    assert total == pytest.approx(gc.energy + gc.lost, rel=1e-15)
+    # a flat face slid over another keeps the penetration of the pairs that stay: nothing else lost
+    assert total == pytest.approx(held, rel=1e-9)
 
 
 def test_contact_shortens_the_stable_step_by_its_stiffness():

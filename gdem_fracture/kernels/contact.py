@@ -14,10 +14,13 @@ candidates come out node-major with the faces of a node in increasing order (CSR
 
 Narrow phase (:func:`contact_forces`): a surface node behind a candidate triangle (gap g < 0, no
 deeper than ``depth``), inside the triangle's projection (barycentric weights >= -``tol``), its normal opposed to the
-triangle's (n_node . n_face < ``cos_max``), gets f = -kA g n_face; the triangle's nodes get -f times the
-barycentric weights of the projection (the weights sum to 1: momentum is conserved exactly, and the
-pair of forces is collinear). Of several such triangles, one that holds the projection exactly before one that holds it only
-within ``tol``, then the one with the smallest penetration.
+triangle's (n_node . n_face < ``cos_max``; not asked of the face the node is already paired with) is
+paired with it; of several such triangles, one that holds the projection exactly before one that holds
+it only within ``tol``, then the node's current pair's, then the one with the smallest penetration. A
+pair remembers the gap it began at, g0, and pushes with f = -k (g - g0) n_face once the node is deeper
+than that (see :func:`contact_forces`); the triangle's nodes get -f times the barycentric weights of
+the projection (the weights sum to 1: momentum is conserved exactly, and the pair of forces is
+collinear).
 Serial loops: deterministic sums (bitwise resume), no races on the triangles' nodes.
 """
 from __future__ import annotations
@@ -181,10 +184,50 @@ def brute_force_pairs(ref, u, snodes, svert, faces, floc, fvert, inflate):
 
 
 @nb.njit(cache=True)
-def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max, tol, normal):
-    """Penalty forces of the penetrating pairs added into f (3, N). ``ka`` (ns,): k_c A_node (N/m);
-    ``normal`` (3, ns): scratch for the nodes' current normals. Returns (energy J, active pairs,
-    largest penetration m)."""
+def _plane_gap(ref, u, faces, fc, x0, x1, x2):
+    """Signed distance of the point x from face fc's plane (its unit normal; 0 for a degenerate face)."""
+    p0 = faces[fc, 0]
+    p1 = faces[fc, 1]
+    p2 = faces[fc, 2]
+    a0 = ref[0, p0] + u[0, p0]
+    a1 = ref[1, p0] + u[1, p0]
+    a2 = ref[2, p0] + u[2, p0]
+    e10 = ref[0, p1] + u[0, p1] - a0
+    e11 = ref[1, p1] + u[1, p1] - a1
+    e12 = ref[2, p1] + u[2, p1] - a2
+    e20 = ref[0, p2] + u[0, p2] - a0
+    e21 = ref[1, p2] + u[1, p2] - a1
+    e22 = ref[2, p2] + u[2, p2] - a2
+    c0 = e11 * e22 - e12 * e21
+    c1 = e12 * e20 - e10 * e22
+    c2 = e10 * e21 - e11 * e20
+    cn = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    if cn == 0.0:
+        return 0.0
+    return ((x0 - a0) * c0 + (x1 - a1) * c1 + (x2 - a2) * c2) / cn
+
+
+@nb.njit(cache=True)
+def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max, tol, normal,
+                   pface, onset, kpair, pface_out, onset_out, kpair_out):
+    """Penalty forces of the contact pairs added into f (3, N). ``ka`` (ns,): k_c A_node (N/m);
+    ``normal`` (3, ns): scratch for the nodes' current normals.
+
+    Pair history (one pair per surface node): ``pface`` (ns,) the face of the node's pair at the
+    last evaluation (-1: none), ``onset`` its gap offset g0 <= 0, ``kpair`` its stiffness (the
+    node's k_c A_node when the pair began). The pair's penetration is e = min(0, g - g0) and its
+    force -kpair e n: a pair begins with e = 0 wherever the node is found behind the face (no
+    energy appears when a contact is first seen at depth: a node that crossed a face within the
+    step, a node's normal test that flips, a face exposed behind a node by a deletion, a node back
+    inside the skin); a node that slides onto another face keeps its penetration or less,
+    e_new = max(g_new, e), and one that leaves its face's projection ends the pair. The pair's
+    potential lost at such a switch or end, 1/2 kpair (e^2 - e_new^2) >= 0, is returned as
+    ``lost``: the contact never creates energy by a change of pair. The new history is written to
+    the ``*_out`` arrays (the same arrays as the inputs are not allowed). Evaluating twice at the
+    same u with the history of the first evaluation gives the same forces and no more loss.
+
+    Returns (energy of the pairs J, pairs with a force, largest penetration of a paired node m,
+    energy lost at switches and ends J)."""
     ns = snodes.shape[0]
     nf = faces.shape[0]
     normal[:, :] = 0.0
@@ -209,21 +252,32 @@ def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max
     energy = 0.0
     active = 0
     deepest = 0.0
+    lost = 0.0
     for i in range(ns):
-        if ptr[i + 1] == ptr[i]:
+        prev = pface[i]
+        pface_out[i] = -1
+        onset_out[i] = 0.0
+        kpair_out[i] = 0.0
+        if prev < 0 and ptr[i + 1] == ptr[i]:
             continue
         n = snodes[i]
         xs0 = ref[0, n] + u[0, n]
         xs1 = ref[1, n] + u[1, n]
         xs2 = ref[2, n] + u[2, n]
+        e_prev = 0.0  # the pair's penetration now, had it stayed on its face
+        if prev >= 0:
+            e_prev = _plane_gap(ref, u, faces, prev, xs0, xs1, xs2) - onset[i]
+            if e_prev > 0.0:
+                e_prev = 0.0
         nn = np.sqrt(normal[0, i] ** 2 + normal[1, i] ** 2 + normal[2, i] ** 2)
-        if nn == 0.0:
-            continue
-        m0 = normal[0, i] / nn
-        m1 = normal[1, i] / nn
-        m2 = normal[2, i] / nn
+        m0 = m1 = m2 = 0.0
+        if nn > 0.0:
+            m0 = normal[0, i] / nn
+            m1 = normal[1, i] / nn
+            m2 = normal[2, i] / nn
         best = -1
         bstrict = False
+        bprev = False
         bg = 0.0
         bl0 = bl1 = bl2 = 0.0
         bn0 = bn1 = bn2 = 0.0
@@ -256,8 +310,11 @@ def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max
             g = w0 * n0 + w1 * n1 + w2 * n2
             if g >= 0.0 or g < -depth:
                 continue
-            if m0 * n0 + m1 * n1 + m2 * n2 > cos_max:
-                continue  # not facing the triangle (a body's own edge, a fold)
+            isprev = fc == prev
+            # a new pair needs the node facing the triangle (not a body's own edge, a fold); a pair
+            # that goes on keeps its face whatever the node's normal does
+            if not isprev and (nn == 0.0 or m0 * n0 + m1 * n1 + m2 * n2 > cos_max):
+                continue
             d00 = e10 * e10 + e11 * e11 + e12 * e12
             d01 = e10 * e20 + e11 * e21 + e12 * e22
             d11 = e20 * e20 + e21 * e21 + e22 * e22
@@ -273,16 +330,41 @@ def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max
             strict = lmin >= -1e-9
             # a triangle that holds the projection beats one that holds it only within tol (a node
             # over the gap a convex vertex or edge leaves, or just past the surface's edge); then
-            # the smallest penetration
-            if best < 0 or (strict and not bstrict) or (strict == bstrict and g > bg):
+            # the pair's own face; then the smallest penetration
+            better = best < 0 or (strict and not bstrict)
+            if not better and strict == bstrict:
+                better = (isprev and not bprev) or (isprev == bprev and g > bg)
+            if better:
                 best = fc
                 bstrict = strict
+                bprev = isprev
                 bg = g
                 bl0, bl1, bl2 = l0, l1, l2
                 bn0, bn1, bn2 = n0, n1, n2
+        going_on = prev >= 0 and e_prev < 0.0
         if best < 0:
+            if going_on:
+                lost += 0.5 * kpair[i] * e_prev * e_prev
             continue
-        s = -ka[i] * bg  # > 0: the force on the node along the triangle's normal
+        k = kpair[i] if going_on else ka[i]
+        if going_on and best == prev:  # the pair goes on: its onset as it was
+            g0 = onset[i]
+            e = bg - g0
+            if e > 0.0:
+                e = 0.0
+        else:
+            e = bg if bg > e_prev else e_prev  # a new pair starts at e = 0; a switch keeps e or less
+            g0 = bg - e
+            if going_on:
+                lost += 0.5 * k * (e_prev * e_prev - e * e)
+        pface_out[i] = best
+        onset_out[i] = g0
+        kpair_out[i] = k
+        if -bg > deepest:
+            deepest = -bg
+        if e == 0.0:
+            continue
+        s = -k * e  # > 0: the force on the node along the triangle's normal
         f0 = s * bn0
         f1 = s * bn1
         f2 = s * bn2
@@ -301,8 +383,6 @@ def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max
         f[0, p2] -= bl2 * f0
         f[1, p2] -= bl2 * f1
         f[2, p2] -= bl2 * f2
-        energy += 0.5 * ka[i] * bg * bg
+        energy += 0.5 * k * e * e
         active += 1
-        if -bg > deepest:
-            deepest = -bg
-    return energy, active, deepest
+    return energy, active, deepest, lost
