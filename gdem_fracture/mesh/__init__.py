@@ -16,7 +16,8 @@ from gdem_fracture.mesh.tet_mesh import PhysicalGroup, TetMesh
 # the built-in generators besides the rod: [mesh] generator name -> (module, function)
 MESH_BUILDERS = {"notched_beam": ("gdem_fracture.mesh.beams", "build_notched_beam"),
                  "dcb": ("gdem_fracture.mesh.beams", "build_dcb"),
-                 "notched_plate": ("gdem_fracture.mesh.plates", "build_notched_plate")}
+                 "notched_plate": ("gdem_fracture.mesh.plates", "build_notched_plate"),
+                 "projectile_on_plate": ("gdem_fracture.mesh.projectile", "build_projectile_on_plate")}
 
 __all__ = [
     "MESH_BUILDERS",
