@@ -12,6 +12,9 @@ class with three methods::
             ...
 
 and its series lands in results.h5 as ``/series/<name>`` (attr ``names`` from ``labels``).
+A recorder may also say which system nodes ``sample`` reads (``nodes_read``: per array of the
+state, "u", "v", "f"); a distributed run then gathers only those on rank 0 at each output step
+(:mod:`gdem_fracture.parallel.run`). Without it (None, the default) every node is gathered.
 Built in: :class:`SectionRecorder` (section-averaged velocity and displacement, written as
 ``/sections``), :class:`ReactionRecorder` (the force of each prescribed-velocity load),
 :class:`GaugeRecorder` (displacement differences such as a CMOD) and :class:`DampingRecorder`
@@ -44,6 +47,13 @@ class SeriesRecorder:
     def sample(self, integ) -> np.ndarray:
         raise NotImplementedError
 
+    def nodes_read(self, system) -> dict[str, np.ndarray] | None:
+        """The system nodes whose state ``sample`` reads, after ``prepare``: {"u": nodes, "v": ...,
+        "f": ...}, an array left out meaning none of its nodes; None (the default): not known, every
+        node of u, v and f. A distributed run gathers only these on rank 0 (the state's other
+        entries are NaN there), so what ``sample`` reads must be in it."""
+        return None
+
 
 class ReactionRecorder(SeriesRecorder):
     """(n_velocity_loads, 3) N: the force each prescribed-velocity load exerts on the body."""
@@ -62,6 +72,10 @@ class ReactionRecorder(SeriesRecorder):
     def sample(self, integ) -> np.ndarray:
         return integ.reactions()
 
+    def nodes_read(self, system) -> dict[str, np.ndarray]:
+        """The forces on the prescribed-velocity nodes (ExplicitIntegrator.reactions)."""
+        return {"f": _nodes([v.nodes for v in self.velocities])}
+
 
 class DampingRecorder(SeriesRecorder):
     """(4,) J: the ledger's damping work by kind (mass, local, stiffness, kinetic; gdem_fracture.damping),
@@ -79,6 +93,9 @@ class DampingRecorder(SeriesRecorder):
     def sample(self, integ) -> np.ndarray:
         led = integ.ledger
         return np.array([getattr(led, f"damping_{p}") for p in self.parts])
+
+    def nodes_read(self, system) -> dict[str, np.ndarray]:
+        return {}  # the ledger only
 
 
 class GaugeRecorder(SeriesRecorder):
@@ -99,6 +116,10 @@ class GaugeRecorder(SeriesRecorder):
 
     def sample(self, integ) -> np.ndarray:
         return gauge_values(self.gauges, integ.state.u)
+
+    def nodes_read(self, system) -> dict[str, np.ndarray]:
+        """The displacements of the gauges' node sets (and their minus sets)."""
+        return {"u": _nodes([s for _, a, b, _ in self.gauges for s in (a, b) if s is not None])}
 
 
 class SectionRecorder:
@@ -121,6 +142,50 @@ class SectionRecorder:
         if self.sampler is None:
             return np.zeros((0, 3)), np.zeros((0, 3))
         return self.sampler @ s.v.T, self.sampler @ s.u.T
+
+    def nodes_read(self, system) -> dict[str, np.ndarray]:
+        """u and v at the sampler's columns (every stored entry, explicit zeros included: the
+        product reads them)."""
+        if self.sampler is None:
+            return {}
+        cols = _nodes([self.sampler.indices])
+        return {"u": cols, "v": cols}
+
+
+#: the state arrays a recorder may read (SeriesRecorder.nodes_read)
+STATE_ARRAYS = ("u", "v", "f")
+
+
+def _nodes(sets) -> np.ndarray:
+    """The sorted union of node index arrays (int64)."""
+    sets = [np.asarray(s, dtype=np.int64).ravel() for s in sets]
+    return np.unique(np.concatenate(sets)) if sets else np.zeros(0, dtype=np.int64)
+
+
+def nodes_read_by(recorders, system) -> dict[str, np.ndarray] | None:
+    """The union of what ``recorders`` read (``nodes_read``, after ``prepare``): {"u", "v", "f":
+    sorted node indices}, or None when one of them does not say (every node of everything).
+    A recorder without the method (not a SeriesRecorder) counts as not saying."""
+    wanted: dict[str, list] = {name: [] for name in STATE_ARRAYS}
+    for r in recorders:
+        read = getattr(r, "nodes_read", None)
+        read = read(system) if read is not None else None
+        if read is None:
+            return None
+        unknown = set(read) - set(STATE_ARRAYS)
+        if unknown:
+            raise InputError(f"recorder {type(r).__name__}.nodes_read names {sorted(unknown)}, not a state array",
+                             f"return a dict with keys among {list(STATE_ARRAYS)} (or None: every node)")
+        for name, nodes in read.items():
+            if nodes is None:
+                nodes = np.arange(system.n_nodes)
+            wanted[name].append(nodes)
+    out = {name: _nodes(sets) for name, sets in wanted.items()}
+    for name, nodes in out.items():
+        if nodes.size and (nodes[0] < 0 or nodes[-1] >= system.n_nodes):
+            raise InputError(f"a recorder's nodes_read gives {name} nodes outside 0..{system.n_nodes - 1}",
+                             "return indices of the system's nodes")
+    return out
 
 
 class FieldRecorder:

@@ -2,7 +2,9 @@
 recorded step (particles, fused and staged step, with and without deletions across the cut, and
 the fused ranks bitwise the one-process fused run; continuum, co-rotated and small strain),
 energies to round-off, each deletion logged once; `mpiexec -n 2 gdem run` writes
-one result; a rank that dies takes the run down (no hang).
+one result, its sections, gauges and reactions bitwise a one-process run's from only the nodes the
+recorders read (a user recorder that does not say: the whole state); a rank that dies takes the
+run down (no hang).
 
 Needs the optional extra (`pip install -e '.[mpi]'`: mpi4py, mpich, pymetis); skipped without."""
 import json
@@ -151,6 +153,114 @@ def test_gdem_run_under_mpiexec_writes_one_result(tmp_path):
     assert (tmp_path / "two" / "fields.xdmf").exists()
     np.testing.assert_allclose(two.fields(-1).displacement, one.fields(-1).displacement, rtol=0,
                                atol=1e-9 * np.abs(one.fields(-1).displacement).max())
+
+
+DCB = ROOT / "scenarios" / "dcb_mode1_coarse.toml"
+# the coarse DCB (3 prescribed-velocity loads, an opening gauge) with two sections across the arms;
+# a field snapshot and the end checkpoint take the whole state
+DCB_SHORT = ("time.end=2e-4", "output.plots=false", "output.sections=[0.01, 0.04]", "output.section_axis=x",
+             "output.field_interval=1e-4")
+
+
+def _sets(overrides) -> list[str]:
+    return [a for o in overrides for a in ("--set", o)]
+
+
+def test_the_record_gathers_only_what_the_recorders_read_and_records_bitwise_one_process(tmp_path):
+    """`mpiexec -n 2 gdem run` of the DCB with sections, a gauge and reactions: rank 0 gathers the
+    sections' u and v, the gauge's u and the loaded nodes' f at each output step (a small part of
+    the whole state, whose byte count follows from the node counts), and every such series is
+    bitwise the one-process run's; the field snapshots (the whole state) too."""
+    import gdem_fracture as gf
+    from gdem_fracture.loads.nodal import resolve_loads
+    from gdem_fracture.recording import resolve_gauges
+    from gdem_fracture.sampling import section_average_matrix
+
+    gdem = str(Path(sys.executable).parent / "gdem")
+    args = ["--no-progress", *_sets(DCB_SHORT)]
+    p = _mpi(2, gdem, "run", str(DCB), "--out", str(tmp_path / "two"), *args)
+    assert p.returncode == 0, p.stderr[-3000:]
+    s = subprocess.run([gdem, "run", str(DCB), "--out", str(tmp_path / "one"), *args], capture_output=True,
+                       text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert s.returncode == 0, s.stderr[-3000:]
+    one, two = gf.Results.open(tmp_path / "one"), gf.Results.open(tmp_path / "two")
+    assert two.summary["ranks"] == 2 and two.summary["status"] == one.summary["status"] == "finished"
+    assert len(two.series["time"]) == 21
+    for name in ("reactions", "gauges"):
+        assert np.abs(one.series[name]).max() > 0.0, name  # something to compare
+        np.testing.assert_array_equal(two.series[name], one.series[name], err_msg=name)
+    for name in ("velocity", "displacement"):
+        assert one.sections[name].shape == (21, 2, 3) and np.abs(one.sections[name]).max() > 0.0
+        np.testing.assert_array_equal(two.sections[name], one.sections[name], err_msg=f"section {name}")
+    for name in ("kinetic", "tet_strain", "bond", "external_work", "damping"):  # summed in another order
+        x, y = one.series[name], two.series[name]
+        assert np.abs(y - x).max() <= 1e-12 * np.abs(x).max(), name
+    for k in (0, -1):  # the snapshots: the whole state, gathered at those output steps only
+        np.testing.assert_array_equal(two.fields(k).displacement, one.fields(k).displacement)
+        np.testing.assert_array_equal(two.fields(k).velocity, one.fields(k).velocity)
+    # the bytes: u at the sections' and the gauge's nodes, v at the sections', f at the loads'
+    sim = gf.Simulation.from_toml(DCB, list(DCB_SHORT))
+    scene, system = sim.scene, sim.build().system
+    spec = scene.output
+    cols = np.unique(section_average_matrix(system.mesh, system.cells, system.n_nodes, spec.section_axis,
+                                            spec.sections).indices)
+    gauge = np.unique(np.concatenate([s for g in resolve_gauges(system, spec.gauges) for s in g[1:3]]))
+    loaded = np.unique(np.concatenate([bc.nodes for bc in resolve_loads(system, scene.loads)[1]]))
+    n_u, n_v, n_f = np.union1d(cols, gauge).size, cols.size, loaded.size
+    assert two.summary["n_nodes"] == system.n_nodes == 6384 and (n_u, n_v, n_f) == (352, 288, 80)
+    assert two.summary["full_state_bytes"] == 3 * 3 * 8 * system.n_nodes  # u, v, f of every node
+    assert two.summary["record_bytes_per_output_step"] == 3 * 8 * (n_u + n_v + n_f)  # 17,280 B
+    assert two.summary["record_bytes_per_output_step"] * 25 < two.summary["full_state_bytes"]  # 459,648 B
+    assert "record gathers 17,280 B per output step" in p.stdout
+
+
+USER_RECORDER = """
+import sys
+
+import numpy as np
+
+import gdem_fracture as gf
+from gdem_fracture.recording import SeriesRecorder
+
+
+class StateSums(SeriesRecorder):
+    # a user's recorder that does not say which nodes it reads (no nodes_read): every node of u, v, f
+    name, units = "state_sums", "mixed"
+
+    def prepare(self, system):
+        return (3, 3)
+
+    def sample(self, integ):
+        s = integ.state
+        return np.array([s.u.sum(axis=1), s.v.sum(axis=1), s.f.sum(axis=1)])
+
+
+sim = gf.Simulation.from_toml(sys.argv[1], sys.argv[3:])
+sim.recorders.append(StateSums())
+sim.run(out=sys.argv[2], progress=False)
+"""
+
+
+def test_a_user_recorder_without_nodes_read_gets_the_whole_state_on_two_ranks(tmp_path):
+    """A SeriesRecorder from Python that does not declare nodes_read, on 2 ranks (the Python API
+    under mpiexec): every output step gathers the whole state, and its series (sums over every
+    node of u, v and f) is bitwise the one-process run's."""
+    import gdem_fracture as gf
+
+    script = tmp_path / "user_recorder.py"
+    script.write_text(USER_RECORDER)
+    over = [*DCB_SHORT, "output.field_interval=0", "time.end=1e-4"]
+    p = _mpi(2, sys.executable, str(script), str(DCB), str(tmp_path / "two"), *over)
+    assert p.returncode == 0, p.stderr[-3000:]
+    s = subprocess.run([sys.executable, str(script), str(DCB), str(tmp_path / "one"), *over], capture_output=True,
+                       text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert s.returncode == 0, s.stderr[-3000:]
+    one, two = gf.Results.open(tmp_path / "one"), gf.Results.open(tmp_path / "two")
+    x = one.series["state_sums"]
+    assert x.shape == (11, 3, 3) and np.isfinite(x).all() and np.abs(x[:, 2]).max() > 0.0
+    np.testing.assert_array_equal(two.series["state_sums"], x)
+    np.testing.assert_array_equal(two.series["reactions"], one.series["reactions"])
+    assert two.summary["record_bytes_per_output_step"] == two.summary["full_state_bytes"] == 72 * 6384
 
 
 def test_a_rank_that_dies_takes_the_run_down(tmp_path):

@@ -21,6 +21,11 @@ rank 0 sums them (``reduce_ledger``), so the energies equal the serial run's to 
 sums are taken in another order). A bond that crosses ranks is evaluated on both sides from the
 same numbers, so both delete it at the same step; it is logged once, by the rank of its owner
 tet (``rows``).
+
+Gathers on rank 0 (:class:`NodeGather`, one buffer-based ``Gatherv`` per call): the whole state
+(``gather_state``: field snapshots, checkpoints) or only chosen nodes of u, v, f (the record stage:
+what the recorders read), each node's values from the rank that owns it, placed at its global
+index, so rank 0's sums over them are a one-process run's.
 """
 from __future__ import annotations
 
@@ -109,6 +114,75 @@ class HaloExchange:
         first = np.unique(sent // BLOCK)
         own = np.unique(np.nonzero(self._own_tet)[0] // BLOCK)
         return first.astype(np.int64), np.setdiff1d(own, first).astype(np.int64)
+
+
+class NodeGather:
+    """Rank 0 receives chosen global nodes of this rank's state arrays from the ranks that own them.
+
+    ``nodes``: {array name: the sorted global nodes rank 0 wants (None: every node)} (the same on
+    every rank); an array left out is not gathered. The index lists are fixed at construction
+    (each rank: its own nodes among the wanted; rank 0: every rank's, in global numbers, sent
+    once), so each ``gather`` is one ``Gatherv`` of doubles: a rank sends its nodes' values of
+    every array, (3, m) each, packed one after the other. ``nbytes``: the doubles all ranks send
+    per gather (rank 0's own part included), on every rank. Collective (construction too)."""
+
+    def __init__(self, comm, domain: Domain, n_nodes: int, nodes: dict):
+        from mpi4py import MPI
+
+        self.comm, self.rank, self.n_nodes = comm, comm.Get_rank(), int(n_nodes)
+        self.names = tuple(nodes)
+        own = domain.own_node
+        every = np.nonzero(own)[0]
+        self.local: list[np.ndarray] = []  # per array: the local indices sent, in that order
+        for name in self.names:
+            want = nodes[name]
+            if want is None:
+                self.local.append(every)
+                continue
+            mask = np.zeros(self.n_nodes, dtype=bool)
+            mask[np.asarray(want, dtype=np.int64)] = True
+            self.local.append(np.nonzero(own & mask[domain.node])[0])
+        # rank 0: every rank's global indices (the same array object where a rank's lists coincide)
+        globs = [domain.node[i] for i in self.local]
+        if len(globs) > 1 and all(i is self.local[0] for i in self.local):
+            globs = [globs[0]] * len(globs)
+        counts = comm.allgather(sum(3 * i.size for i in self.local))
+        self.counts = np.asarray(counts, dtype=np.int64)
+        self.nbytes = int(self.counts.sum()) * 8
+        if int(self.counts.sum()) > np.iinfo(np.int32).max:  # MPI counts and displacements are int32
+            raise ValueError(f"a gather of {int(self.counts.sum())} doubles on rank 0: more than 2**31 - 1")
+        everyone = comm.gather(globs, root=0)
+        self.displs = np.concatenate([[0], np.cumsum(self.counts)[:-1]]).astype(np.int64)
+        self.unpack: list[list[tuple[int, np.ndarray]]] = []  # rank 0, per rank: (offset, global nodes) per array
+        if self.rank == 0:
+            for q, lists in enumerate(everyone):
+                off, rows = int(self.displs[q]), []
+                for g in lists:
+                    rows.append((off, g))
+                    off += 3 * g.size
+                self.unpack.append(rows)
+        self._double = MPI.DOUBLE
+
+    def gather(self, arrays, out: dict | None = None) -> dict | None:
+        """{name: (3, N) array} on rank 0 (None elsewhere) from this rank's ``arrays`` {name: (3, n)}
+        (local numbers): the wanted nodes' values, NaN at the others (``out``: arrays to write the
+        wanted nodes into, their other entries left as they are). Collective."""
+        send, off = np.empty(int(self.counts[self.rank])), 0  # buffers per call: no memory held between
+        for name, idx in zip(self.names, self.local):
+            m = 3 * idx.size
+            np.take(arrays[name], idx, axis=1, out=send[off:off + m].reshape(3, idx.size))
+            off += m
+        if self.rank != 0:
+            self.comm.Gatherv(send, None, root=0)
+            return None
+        recv = np.empty(int(self.counts.sum()))
+        self.comm.Gatherv(send, [recv, self.counts, self.displs, self._double], root=0)
+        if out is None:
+            out = {name: np.full((3, self.n_nodes), np.nan) for name in self.names}
+        for rows in self.unpack:
+            for name, (off, g) in zip(self.names, rows):
+                out[name][:, g] = recv[off:off + 3 * g.size].reshape(3, g.size)
+        return out
 
 
 class RankSystem:
@@ -217,6 +291,7 @@ class RankRun:
             apply_initial(integ, ResolvedInitial(np.ascontiguousarray(initial.velocity[:, d.node]), initial.entries))
         counts = comm.allgather((d.n_own_tets, d.tets.size - d.n_own_tets, self.halo.bytes_per_exchange, len(d.recv)))
         self.halo_bytes_per_step = [c[2] for c in counts]
+        self._full_gathers: dict = {}
         self.log(f"  {self.size} ranks (METIS parts of the face graph): own tets "
                  f"{', '.join(str(c[0]) for c in counts)}; ghost tets {', '.join(str(c[1]) for c in counts)}; "
                  f"halo received per step {', '.join(f'{c[2]} B' for c in counts)}")
@@ -308,19 +383,27 @@ class RankRun:
                 step=s.step)
 
     def gather_state(self, with_forces: bool = False) -> tuple[np.ndarray, ...] | None:
-        """(u, v) (and f) of every global node, (3, N) each, on rank 0 (None elsewhere). Collective."""
-        d, s = self.domain, self.integ.state
-        own = d.own_node
-        arrays = (s.u, s.v, s.f) if with_forces else (s.u, s.v)
-        parts = self.comm.gather((d.node[own], *(a[:, own] for a in arrays)), root=0)
-        if self.rank != 0:
-            return None
-        n = self.global_system.n_nodes
-        out = tuple(np.full((3, n), np.nan) for _ in arrays)
-        for nodes, *values in parts:
-            for o, x in zip(out, values):
-                o[:, nodes] = x
-        return out
+        """(u, v) (and f) of every global node, (3, N) each (new arrays), on rank 0 (None
+        elsewhere), each node's values from the rank that owns it. Collective."""
+        names = ("u", "v", "f") if with_forces else ("u", "v")
+        if names not in self._full_gathers:  # every rank builds it at the same call: collective
+            self._full_gathers[names] = self.node_gather({n: None for n in names})
+        out = self._full_gathers[names].gather(self._arrays())
+        return None if out is None else tuple(out[n] for n in names)
+
+    def node_gather(self, nodes: dict) -> NodeGather:
+        """A :class:`NodeGather` of this rank's state: ``nodes`` {"u", "v", "f": the global nodes
+        rank 0 wants, None: every node} (the same on every rank). Collective."""
+        return NodeGather(self.comm, self.domain, self.global_system.n_nodes, nodes)
+
+    def gather_nodes(self, gather: NodeGather, out: dict | None = None) -> dict | None:
+        """``gather``'s nodes of this rank's u, v, f, on rank 0 ({name: (3, N)}, NaN at the nodes
+        not wanted, or written into ``out``); None elsewhere. Collective."""
+        return gather.gather(self._arrays(), out)
+
+    def _arrays(self) -> dict:
+        s = self.integ.state
+        return {"u": s.u, "v": s.v, "f": s.f}
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint_pieces(self):

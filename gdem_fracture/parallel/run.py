@@ -3,9 +3,15 @@
 Every rank builds the scene and its loads (the serial :class:`~gdem_fracture.run.Run` phases),
 rank 0 chooses the step and the METIS partition and broadcasts them, each rank advances its
 piece (:class:`~gdem_fracture.parallel.driver.RankRun`). At each output step the ledger is
-summed and the state gathered on rank 0, which alone owns the output folder and writes what a
-serial run writes (results.h5, fields.xdmf, plots, summary.json with ``ranks`` and the halo
-sizes): the same files, readable by ``Results.open`` and ParaView as one result.
+summed on rank 0 and what the recorders read is gathered there: the nodes each recorder declares
+(:meth:`~gdem_fracture.recording.SeriesRecorder.nodes_read`: the sections' u and v, the gauges'
+u, the prescribed-velocity nodes' f; every node of u, v, f if a recorder does not say), each
+node's values from the rank that owns it, at its global index (one ``Gatherv``; the index lists
+are fixed at the start), so the recorders sum the numbers of a one-process run in its order. The
+whole state is gathered only for a field snapshot and a checkpoint. Rank 0 alone owns the output
+folder and writes what a serial run writes (results.h5, fields.xdmf, plots, summary.json with
+``ranks``, the halo sizes and ``record_bytes_per_output_step`` against ``full_state_bytes``): the
+same files, readable by ``Results.open`` and ParaView as one result.
 
 Stops are collective. An instability (a NaN on any rank, or the summed ledger's energy growing)
 is raised on every rank at the same output step, and a signal (Ctrl-C, SIGTERM: mpiexec
@@ -55,7 +61,8 @@ def local_ranks() -> int:
 
 class GlobalView:
     """The whole run as the recorders and the summary read it, on rank 0: the state gathered from
-    every rank, the summed ledger, the global system and loads; anything else is rank 0's
+    every rank (at an output step without a field snapshot, only the nodes the recorders read:
+    NaN elsewhere), the summed ledger, the global system and loads; anything else is rank 0's
     integrator's (its stages, step, damping)."""
 
     def __init__(self, rank_run, system, velocities):
@@ -185,6 +192,7 @@ class DistributedRun(Run):
         if self.rank == 0:
             self.open_files()
         self.integ = GlobalView(self.rank_run, self.system, self.velocities)
+        self.open_record_gather()
         self.k_start, self.elapsed_before = 0, 0.0
         snapshots = ()
         if ck is not None:
@@ -199,11 +207,41 @@ class DistributedRun(Run):
         every = int(round(spec.field_interval / self.scenario.time.output_interval)) if spec.field_interval > 0 else 0
         self.fields = FieldRecorder(self.out, every, snapshots)
 
-    def record(self):
-        """Collective: the summed ledger and the gathered state; rank 0 records them."""
+    def open_record_gather(self):
+        """Collective: the nodes the recorders read (rank 0 asks them, then broadcasts the union)
+        and the gather of those, fixed for the run; None if a recorder does not say (then every
+        output step gathers the whole state)."""
+        from gdem_fracture.recording import STATE_ARRAYS, nodes_read_by
+
+        wanted = None
+        if self.rank == 0:
+            wanted = nodes_read_by([self.sections, *self.series_recorders], self.system)
+        wanted = self.comm.bcast(wanted, root=0)
+        n = self.system.n_nodes
+        self.full_state_bytes = len(STATE_ARRAYS) * 3 * 8 * n  # u, v, f of every node (the values)
+        self.record_gather, self._record_out = None, None
+        if wanted is None:
+            self.record_bytes = self.full_state_bytes
+            how = "every node (a recorder does not say which it reads: nodes_read)"
+        else:
+            self.record_gather = self.rank_run.node_gather(wanted)
+            self.record_bytes = self.record_gather.nbytes
+            if self.rank == 0:  # the gathered nodes are written into these; the others stay NaN
+                self._record_out = {name: np.full((3, n), np.nan) for name in self.record_gather.names}
+            how = ", ".join(f"{wanted[a].size} nodes of {a}" for a in STATE_ARRAYS)
+        self.log(f"  record gathers {self.record_bytes:,} B per output step on rank 0 ({how}; the whole state: "
+                 f"{self.full_state_bytes:,} B, at field snapshots and checkpoints)")
+
+    def record(self, full: bool = False):
+        """Collective: the summed ledger and what the recorders read (``full``: the whole state, for
+        a field snapshot); rank 0 records them."""
         rr = self.rank_run
         led = rr.ledger()
-        state = rr.gather_state(with_forces=True)
+        if full or self.record_gather is None:
+            state = rr.gather_state(with_forces=True)
+        else:
+            got = rr.gather_nodes(self.record_gather, self._record_out)
+            state = None if got is None else (got["u"], got["v"], got["f"])
         if self.rank != 0:
             return
         view, local = self.integ, rr.integ.state
@@ -259,7 +297,7 @@ class DistributedRun(Run):
             for k in range(self.k_start + 1, n_out + 1):
                 with guard.critical():
                     self.rank_run.advance_to(k * sc.time.output_interval)
-                    self.record()
+                    self.record(full=self.fields.due(k))  # a snapshot step: the whole state
                     if self.rank == 0 and self.fields.due(k):
                         self.fields.write(self.integ)
                         self.results.flush()
@@ -297,6 +335,10 @@ class DistributedRun(Run):
         summary = super().summary(series, comparison)
         summary["ranks"] = self.size
         summary["halo_bytes_per_step"] = self.rank_run.halo_bytes_per_step
+        # what rank 0 gathers at an output step (the recorders' nodes) and at a field snapshot or
+        # a checkpoint (the whole state), summed over the ranks that send it
+        summary["record_bytes_per_output_step"] = self.record_bytes
+        summary["full_state_bytes"] = self.full_state_bytes
         return summary
 
 
