@@ -94,7 +94,7 @@ def test_penetration_at_10_m_per_s_below_one_percent_of_the_tet_size(kind):
     res = collide(kind, v_lower=10.0, v_upper=0.0, end=3.0e-5, offset=(0.0, 0.0))
     gc = res.summary["general_contact"]
     assert gc["penalty_default"] and gc["penalty_multiple_of_E_per_h"] == pytest.approx(0.25)
-    assert 0.0 < gc["max_penetration_rel"] < 0.01, gc  # seen 0.18 % continuum, 0.19 % particles
+    assert 0.0 < gc["max_penetration_rel"] < 0.01, gc  # seen 0.24 % continuum, 0.20 % particles
 
 
 def test_without_contact_the_blocks_pass_through_each_other():

@@ -16,7 +16,6 @@ with two recorders that read the engine's state:
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numba
@@ -24,12 +23,10 @@ import numpy as np
 import pytest
 
 import gdem_fracture as gf
-from gdem_fracture.contact import BARYCENTRIC_TOL, COS_MAX
 from gdem_fracture.errors import InputError
-from gdem_fracture.kernels import contact as kc
 from gdem_fracture.mesh import MESH_BUILDERS, check_mesh
-from gdem_fracture.mesh.projectile import (build_projectile_on_plate, fragment_labels, fragment_state,
-                                           state_from_run)
+from gdem_fracture.analysis.fragments import fragment_labels, fragment_state, state_from_run
+from gdem_fracture.mesh.projectile import build_projectile_on_plate
 from gdem_fracture.scenario.loader import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -179,9 +176,7 @@ class ProjectileImpulse(gf.SeriesRecorder):
             # the same contact forces again, into a scratch array: the kernel on the pair list the
             # engine just used
             scratch = np.zeros_like(f)
-            if gc.snodes.size:
-                kc.contact_forces(gc._ref, u, scratch, gc.snodes, gc.faces, gc.floc, gc.ptr, gc.cand, gc.ka, gc.skin,
-                                  COS_MAX, BARYCENTRIC_TOL, np.zeros((3, gc.snodes.size)))
+            gc.peek(u, scratch)
             F = scratch[:, self.nodes].sum(axis=1)
             if self.first is None:
                 self.first = F.copy()
@@ -366,9 +361,37 @@ def test_fragments_collide_at_40_m_per_s(fast_run):
     assert _col(fast_run, "projectile_penetration_m").max() < 0.01 * gc["tet_size_m"]
 
 
-@pytest.mark.xfail(strict=True, reason="engine: general contact starts some contacts at depth (a node's normal "
-                   "test flips, a face appears behind a node, a node comes back inside the skin), creating "
-                   "energy; at 40 m/s the residual is 0.9 % or 21 % of the initial kinetic energy depending on "
-                   "round-off (docs/projectile-impact.md)")
 def test_ledger_closes_while_fragments_collide(fast_run):
+    """The ledger closes at 40 m/s, with fragments that were never bonded colliding: general contact
+    pairs begin with no energy wherever they are first seen (before the pair history, contacts
+    first seen at depth made the residual jump to 21 % of KE0), and the faces of deleted bonds push
+    by the gradient of their energy (seen: 0.77 % of KE0; 1.11 % without the normal's term)."""
     assert _residual(fast_run) < 0.01, _residual(fast_run)
+    gc = fast_run.summary["general_contact"]
+    ke0 = fast_run.summary["initial_kinetic_J"]
+    # the pairs that began deep (a node back inside the skin, a face exposed behind it) held no energy
+    assert gc["max_onset_depth_m"] > 0.0 and 0.0 <= gc["energy_lost_J"] < 0.01 * ke0
+
+
+def test_resume_mid_collision_is_bitwise(tmp_path):
+    """A run stopped while the ball presses on the plate and bonds break, then resumed, gives the
+    uninterrupted results bit for bit: the contact's pair history is in the checkpoint."""
+    short = ["initial.0.velocity=[0.0, 0.0, -40.0]", "time.end=1.5e-5", "output.plots=false"]
+    n = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        full = gf.Simulation.from_toml(COARSE, short).run(progress=False, out=tmp_path / "full")
+        first = gf.Simulation.from_toml(COARSE, short).run(progress=False, out=tmp_path / "cut", stop_after_outputs=14)
+        assert first.summary["status"] == "stopped"
+        from gdem_fracture.run import run_scenario
+
+        again = run_scenario(resume=tmp_path / "cut", progress=False, log=lambda *a: None)
+    finally:
+        numba.set_num_threads(n)
+    assert again["status"] == "finished" and again["resumed"]
+    res = gf.Results.open(tmp_path / "cut")
+    assert full.summary["general_contact"]["pair_list_builds"] > 0 and full.summary["n_bonds_deleted"] > 0
+    for key in ("kinetic", "contact", "balance_residual", "momentum", "bond", "dissipated"):
+        np.testing.assert_array_equal(full.series[key], res.series[key], err_msg=key)
+    for key in ("max_penetration_m", "max_onset_depth_m", "energy_lost_J"):
+        assert again["general_contact"][key] == full.summary["general_contact"][key], key

@@ -33,7 +33,7 @@ from constitutive.law import TractionSeparationLaw
 from gdem_fracture.kernels import slot_codegen
 from gdem_fracture.kernels.law_import import import_module_from_file
 
-GENERATOR_VERSION = "6"
+GENERATOR_VERSION = "7"
 
 
 @dataclass(frozen=True)
@@ -282,6 +282,7 @@ class _Gen:
         con = ["sgn = 1.0 if cc > 0.0 else -1.0"] + self.face_pairs()
         con += self.frame(Q, P)
         con.append("w = 4.0 * cc")
+        con.append("sx = 0.0; sy = 0.0; sz = 0.0")
         for i in range(3):
             con += [
                 f"dn{i} = sgn * ((u[0, p{i}] - u[0, q{i}]) * nx + (u[1, p{i}] - u[1, q{i}]) * ny"
@@ -289,9 +290,28 @@ class _Gen:
                 f"if dn{i} < 0.0:",
                 f"    tn = contact_k * dn{i}",
                 "    f[0, q%d] += w * tn * nx; f[1, q%d] += w * tn * ny; f[2, q%d] += w * tn * nz" % (i, i, i),
+                f"    sx += w * tn * (u[0, p{i}] - u[0, q{i}]); sy += w * tn * (u[1, p{i}] - u[1, q{i}]);"
+                f" sz += w * tn * (u[2, p{i}] - u[2, q{i}])",
                 "    if want_energy and cc > 0.0:",
                 f"        e_con += 4.0 * cc * 0.5 * contact_k * dn{i} * dn{i}",
             ]
+        # the energy's gradient through the normal: with s = sum_i w k_c dn_i d_i, d(s . n)/dm_k of the
+        # mid-surface triangle (w = (s - (s.n) n) / |c|, c = e1 x e2: e2 x w at m1, w x e1 at m2, minus
+        # both at m0), half of it on the own node of each mid-surface vertex. Without it the pairs'
+        # forces along n at tangentially offset nodes make a couple: energy and angular momentum drift
+        # when fragments slide and turn while their faces touch.
+        con += [
+            "if sx != 0.0 or sy != 0.0 or sz != 0.0:",
+            "    sn = sx * nx + sy * ny + sz * nz",
+            "    cxn = ey1 * ez2 - ez1 * ey2; cyn = ez1 * ex2 - ex1 * ez2; czn = ex1 * ey2 - ey1 * ex2",
+            "    ic = 1.0 / (cxn * cxn + cyn * cyn + czn * czn) ** 0.5",
+            "    wx = (sx - sn * nx) * ic; wy = (sy - sn * ny) * ic; wz = (sz - sn * nz) * ic",
+            "    g1x = ey2 * wz - ez2 * wy; g1y = ez2 * wx - ex2 * wz; g1z = ex2 * wy - ey2 * wx",
+            "    g2x = wy * ez1 - wz * ey1; g2y = wz * ex1 - wx * ez1; g2z = wx * ey1 - wy * ex1",
+            "    f[0, q1] -= 0.5 * g1x; f[1, q1] -= 0.5 * g1y; f[2, q1] -= 0.5 * g1z",
+            "    f[0, q2] -= 0.5 * g2x; f[1, q2] -= 0.5 * g2y; f[2, q2] -= 0.5 * g2z",
+            "    f[0, q0] += 0.5 * (g1x + g2x); f[1, q0] += 0.5 * (g1y + g2y); f[2, q0] += 0.5 * (g1z + g2z)",
+        ]
         return body + _under(con, 12)
 
     # ---------------------------------------------------------------- failure

@@ -1,0 +1,192 @@
+"""Fragments of a particle run with general contact: the connected components of the tets over
+the bonds still in place, the contact pairs between them (fragments that were never bonded
+colliding), and the same read back from a run folder (issue 15, the projectile scene:
+:mod:`gdem_fracture.mesh.projectile`, tests/test_projectile_impact.py)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def fragment_labels(n_tets: int, bond_tets: np.ndarray, intact: np.ndarray) -> tuple[int, np.ndarray]:
+    """(number of fragments, (n_tets,) fragment label of each tet): the connected components of
+    the tets over the bonds still in place (``bond_tets`` (n_bonds, 2), ``intact`` (n_bonds,) bool).
+    A tet without an intact bond is a fragment of its own."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    b = np.asarray(bond_tets)[np.asarray(intact, bool)]
+    g = coo_matrix((np.ones(b.shape[0], np.int8), (b[:, 0], b[:, 1])), shape=(n_tets, n_tets))
+    n, labels = connected_components(g, directed=False)
+    return int(n), labels.astype(np.int64)
+
+
+def contact_pairs(gc, u: np.ndarray) -> dict:
+    """Every (surface node, surface triangle) pair of the general contact ``gc``
+    (:class:`gdem_fracture.contact.GeneralContact` of a particle system) that its narrow phase
+    counts as penetrating at displacement ``u`` (3, N): the node behind the triangle (gap < 0, no
+    deeper than the skin), inside its projection (barycentric weights >= -BARYCENTRIC_TOL), the
+    node's normal opposed to the triangle's (cosine < COS_MAX) -- the tests of
+    ``kernels.contact.contact_forces``, for all candidates instead of the one the kernel picks per
+    node (pairs seen afresh: no pair history, so the normal test applies to all). The candidates come from the engine's broad phase (``kernels.contact.build_pairs``, built
+    here for ``u``; ``gc``'s own pair list is left alone). Returns ``node_tet``, ``face_tet`` (the
+    tets of node and triangle), ``gap`` (m), per pair, ``nodes`` (how many distinct nodes
+    penetrate) and ``kernel_nodes`` (the nodes ``kernels.contact.contact_forces`` pairs for the same
+    candidates without a history: equal to ``nodes`` when this function reads the kernel right)."""
+    from gdem_fracture.contact import BARYCENTRIC_TOL, COS_MAX
+    from gdem_fracture.kernels import contact as kc
+
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    T = gc.system.n_tets
+    empty = {"node_tet": np.zeros(0, np.int64), "face_tet": np.zeros(0, np.int64), "gap": np.zeros(0), "nodes": 0,
+             "kernel_nodes": 0}
+    if gc.snodes.size == 0:
+        return empty
+    ptr, cand, _ = kc.build_pairs(gc._ref, u, gc.snodes, gc.svert, gc.faces, gc.floc, gc.fvert, 2.0 * gc.skin)
+    ns = gc.snodes.size
+    paired = np.full(ns, -1, dtype=np.int64)
+    kc.contact_forces(gc._ref, u, np.zeros_like(u), gc.snodes, gc.faces, gc.floc, ptr, cand, gc.ka, gc.skin,
+                      COS_MAX, BARYCENTRIC_TOL, np.zeros((3, ns)), np.full(ns, -1, dtype=np.int64), np.zeros(ns),
+                      np.zeros(ns), paired, np.zeros(ns), np.zeros(ns))  # no history: every pair new
+    kernel_nodes = int(np.count_nonzero(paired >= 0))
+    empty["kernel_nodes"] = kernel_nodes
+    x = gc._ref + u
+    node = np.repeat(np.arange(gc.snodes.size), np.diff(ptr))
+    face = np.asarray(cand, np.int64)
+    if face.size == 0:
+        return empty
+    fx = x[:, gc.faces]  # (3, nf, 3)
+    area_vec = np.cross(fx[:, :, 1] - fx[:, :, 0], fx[:, :, 2] - fx[:, :, 0], axis=0)  # (3, nf)
+    normal = np.zeros((3, gc.snodes.size))
+    for j in range(3):
+        np.add.at(normal.T, gc.floc[:, j], area_vec.T)
+    nn = np.linalg.norm(normal, axis=0)
+    m = normal / np.where(nn > 0, nn, 1.0)
+    fn = area_vec / np.linalg.norm(area_vec, axis=0)
+    xs = x[:, gc.snodes[node]]
+    a, e1, e2 = fx[:, face, 0], fx[:, face, 1] - fx[:, face, 0], fx[:, face, 2] - fx[:, face, 0]
+    w = xs - a
+    n_f = fn[:, face]
+    g = np.einsum("ij,ij->j", w, n_f)
+    cos = np.einsum("ij,ij->j", m[:, node], n_f)
+    d00, d01, d11 = (np.einsum("ij,ij->j", p, q) for p, q in ((e1, e1), (e1, e2), (e2, e2)))
+    d20, d21 = np.einsum("ij,ij->j", w, e1), np.einsum("ij,ij->j", w, e2)
+    den = d00 * d11 - d01 * d01
+    l1 = (d11 * d20 - d01 * d21) / den
+    l2 = (d00 * d21 - d01 * d20) / den
+    lmin = np.minimum(np.minimum(1.0 - l1 - l2, l1), l2)
+    hit = (g < 0.0) & (g >= -gc.skin) & (cos <= COS_MAX) & (lmin >= -BARYCENTRIC_TOL) & (nn[node] > 0)
+    if not hit.any():
+        return empty
+    return {"node_tet": (gc.snodes[node[hit]] % T).astype(np.int64),
+            "face_tet": (gc.faces[face[hit], 0] % T).astype(np.int64), "gap": g[hit],
+            "nodes": int(np.unique(node[hit]).size), "kernel_nodes": int(kernel_nodes)}
+
+
+def fragment_state(system, u: np.ndarray, plate_tets: np.ndarray, projectile_tets: np.ndarray,
+                   min_tets: int = 1) -> dict:
+    """The fragments of a particle ``system`` with general contact, now (its bonds' ``active``
+    flags, the free surface of ``system.general_contact`` as it stands), at displacement ``u``:
+
+    * ``fragments``: number of connected components of the tets over the bonds in place;
+      ``plate_fragments`` / ``projectile_fragments``: of those, the ones in each body (the bodies
+      are never bonded to each other); ``plate_fragments_min_tets``: plate fragments of at least
+      ``min_tets`` tets; ``largest_plate_fragment_tets``;
+    * ``contact_pairs``: penetrating (node, triangle) pairs (:func:`contact_pairs`);
+      ``projectile_plate_pairs``; ``fragment_pairs``: pairs between two plate tets in different
+      fragments (fragments colliding); ``fragment_pairs_bonded``: of those, how many join two tets
+      that were ever bonded (0: the kernel never pairs tets that share a mesh vertex);
+      ``colliding_fragment_pairs``: distinct (fragment, fragment) pairs in contact;
+    * ``fragment_face_contacts``: deleted bonds between two plate fragments whose faces overlap now
+      (a partner node behind the owner face's current plane): former neighbours in contact through
+      the bond law's compression contact, which the general contact leaves to it;
+    * ``labels`` (n_tets,) each tet's fragment, ``pairs``: the :func:`contact_pairs` dict."""
+    b = system.assembly.bonds
+    T = system.n_tets
+    n, lab = fragment_labels(T, b.tets, system.active.astype(bool))
+    in_plate = np.zeros(T, bool)
+    in_plate[plate_tets] = True
+    in_proj = np.zeros(T, bool)
+    in_proj[projectile_tets] = True
+    plate_labels, plate_sizes = np.unique(lab[in_plate], return_counts=True)
+    cp = contact_pairs(system.general_contact, u)
+    a, f = cp["node_tet"], cp["face_tet"]
+    pp = in_plate[a] & in_plate[f]
+    frag = pp & (lab[a] != lab[f])
+    bonded = {(int(min(p, q)), int(max(p, q))) for p, q in b.tets}
+    ever = sum((int(min(p, q)), int(max(p, q))) in bonded for p, q in zip(a[frag], f[frag]))
+    couples = {(int(min(lab[p], lab[q])), int(max(lab[p], lab[q]))) for p, q in zip(a[frag], f[frag])}
+    # fragments touching their former neighbours: a deleted bond between two plate fragments whose
+    # faces overlap (a node pair closed past the owner face's current plane: the bond law's own
+    # compression contact, [failure] contact = true, pushes them apart)
+    bt = np.asarray(b.tets)
+    gone = np.flatnonzero((system.active == 0) & in_plate[bt[:, 0]] & in_plate[bt[:, 1]]
+                          & (lab[bt[:, 0]] != lab[bt[:, 1]]))
+    face_touch = 0
+    if gone.size:
+        ref = system.reference
+        x = ref + u
+        q, pn = b.nodes[gone, 0, :], b.nodes[gone, 1, :]
+        xq, rq = x[:, q], ref[:, q]  # (3, k, 3)
+        c = np.cross(xq[:, :, 1] - xq[:, :, 0], xq[:, :, 2] - xq[:, :, 0], axis=0)
+        cr = np.cross(rq[:, :, 1] - rq[:, :, 0], rq[:, :, 2] - rq[:, :, 0], axis=0)
+        sgn = np.sign(np.einsum("ik,ki->k", cr, np.asarray(b.normal)[gone]))
+        normal = c * (sgn / np.linalg.norm(c, axis=0))[None, :]
+        dn = np.einsum("ikj,ik->kj", x[:, pn] - xq, normal)
+        face_touch = int(np.count_nonzero((dn < 0.0).any(axis=1)))
+    return {"fragments": n, "plate_fragments": int(plate_labels.size),
+            "projectile_fragments": int(np.unique(lab[in_proj]).size),
+            "plate_fragments_min_tets": int(np.count_nonzero(plate_sizes >= min_tets)),
+            "largest_plate_fragment_tets": int(plate_sizes.max()) if plate_sizes.size else 0,
+            "contact_pairs": int(a.size), "contact_nodes": cp["nodes"], "kernel_contact_nodes": cp["kernel_nodes"],
+            "projectile_plate_pairs": int(np.count_nonzero((in_proj[a] & in_plate[f]) | (in_plate[a] & in_proj[f]))),
+            "plate_plate_pairs": int(np.count_nonzero(pp)), "fragment_pairs": int(np.count_nonzero(frag)),
+            "fragment_pairs_bonded": int(ever), "colliding_fragment_pairs": len(couples),
+            "fragment_face_contacts": face_touch, "pairs": cp,
+            "labels": lab}
+
+
+def state_from_run(system, run_dir, snapshot: int = -1, min_tets: int = 2) -> dict:
+    """:func:`fragment_state` of a finished run of a projectile scene, read from its folder: the
+    field snapshot ``snapshot`` (``fields/NNNNN.h5``, default the last) and the deletion log of
+    ``results.h5`` (the bonds deleted up to the snapshot's time are taken out of ``system``, a
+    freshly built system of the same scenario, and its general contact's free surface rebuilt).
+    Adds ``time_s`` and the projectile's mass-weighted mean velocity ``projectile_velocity_m_s``."""
+    from pathlib import Path
+
+    import h5py
+
+    run_dir = Path(run_dir)
+    files = sorted((run_dir / "fields").glob("*.h5"))
+    if not files:
+        raise FileNotFoundError(f"{run_dir}: no field snapshots (set [output] field_interval)")
+    with h5py.File(files[snapshot], "r", locking=False) as f:
+        t = float(f.attrs["time"])
+        u = np.ascontiguousarray(f["displacement"][...].T)
+        v = np.ascontiguousarray(f["velocity"][...].T)
+    with h5py.File(run_dir / "results.h5", "r", locking=False) as f:
+        if "deletions" in f:
+            times, bonds = f["deletions/time"][...], f["deletions/bond"][...].astype(np.int64)
+        else:
+            times, bonds = np.zeros(0), np.zeros(0, np.int64)
+    gone = bonds[times <= t]
+    b = system.assembly.bonds
+    ft = system.assembly.face_table
+    system.active[gone] = 0
+    for side in (0, 1):
+        tt, fa = b.tets[gone, side], b.faces[gone, side]
+        if system.contact.shape[1]:
+            system.contact[fa, tt] = ft.coef[fa, tt]
+        ft.coef[fa, tt] = 0.0
+    system.general_contact.surface_changed()
+    g = system.mesh.groups
+    out = fragment_state(system, u, g["plate"].entities, g["projectile"].entities, min_tets=min_tets)
+    T = system.n_tets
+    nodes = (np.arange(4)[:, None] * T + g["projectile"].entities[None, :]).ravel()
+    m = system.mass[nodes]
+    out["time_s"] = t
+    out["projectile_velocity_m_s"] = (v[:, nodes] * m).sum(axis=1) / m.sum()
+    out["bonds_deleted"] = int(gone.size)
+    return out
+
+
+__all__ = ["state_from_run", "contact_pairs", "fragment_labels", "fragment_state"]
