@@ -29,7 +29,11 @@ checkpoints (resume is bitwise).
 Broad phase: a hashed uniform cell grid (``kernels.contact.build_pairs``), candidates within
 2 x skin of a triangle's box, rebuilt when a surface node has moved more than skin / 2 since the
 last build (Verlet-list style); the narrow phase runs every step (``kernels.contact.contact_forces``).
-Frictionless for now; edge-to-edge contact and the adaptive mode are not handled (docs/method.md).
+Coulomb friction (``friction`` = mu > 0): each pair also carries a tangential spring as stiff as its
+normal one, cut back to mu |f_n| when it slides (``kernels.contact.contact_forces``); its energy is
+recoverable and the slip's work beyond it is ``friction_dissipated_J`` (in the ledger's ``contact``
+row with the pairs' potential and the energy lost). Edge-to-edge contact and the adaptive mode are
+not handled (docs/method.md).
 """
 from __future__ import annotations
 
@@ -71,10 +75,7 @@ def validate(contact, material) -> ContactSpec | None:
     mu = contact.friction
     if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu) or mu < 0.0:
         raise InputError(f"contact friction must be a finite number >= 0, got {mu!r}", "pass friction=0.0")
-    if mu > 0.0:
-        raise InputError(f"contact friction = {mu:g}: friction is not implemented yet (frictionless contact only)",
-                         "pass friction=0.0 or leave it out")
-    return ContactSpec(penalty=k, friction=0.0, skin=skin)
+    return ContactSpec(penalty=k, friction=float(mu), skin=skin)
 
 
 def _positive(key, value, unit):
@@ -107,7 +108,8 @@ class GeneralContact:
         self.penalty_given = spec.penalty is not None
         self.penalty = float(spec.penalty) if spec.penalty is not None else PENALTY_MULTIPLE * E / self.h
         self.skin = float(spec.skin) if spec.skin is not None else SKIN_FRACTION * self.h
-        self.friction = 0.0
+        self.friction = float(spec.friction)
+        self.friction_dissipated = 0.0  # work of friction beyond the tangential springs' energy (J)
         self.n_builds = 0
         self.max_penetration = 0.0
         self.active = 0
@@ -155,6 +157,8 @@ class GeneralContact:
         self._u_build = None
         ns = self.snodes.size
         self._pairs = [(np.full(ns, -1, dtype=np.int64), np.zeros(ns), np.zeros(ns)) for _ in range(2)]
+        nf = ns if self.friction > 0.0 else 0  # friction's history: tangential force, face point
+        self._slip = [(np.zeros((3, nf)), np.zeros((3, nf))) for _ in range(2)]
         if pairs is not None:
             self.set_pair_state(pairs)
 
@@ -164,9 +168,14 @@ class GeneralContact:
         stiffnesses (what a checkpoint keeps), with the energy lost so far."""
         face, onset, k = self._pairs[0]
         on = face >= 0
-        return {"node": self.snodes[on], "face_key": self.face_key[face[on]], "onset": onset[on].copy(),
-                "stiffness": k[on].copy(), "lost": np.array([self.lost]),
-                "max_penetration": np.array([self.max_penetration]), "max_onset_depth": np.array([self.max_onset_depth])}
+        out = {"node": self.snodes[on], "face_key": self.face_key[face[on]], "onset": onset[on].copy(),
+               "stiffness": k[on].copy(), "lost": np.array([self.lost]),
+               "max_penetration": np.array([self.max_penetration]), "max_onset_depth": np.array([self.max_onset_depth])}
+        if self.friction > 0.0:
+            ft, bary = self._slip[0]
+            out.update(tangential_force=ft[:, on].copy(), face_point=bary[:, on].copy(),
+                       friction_dissipated=np.array([self.friction_dissipated]))
+        return out
 
     def set_pair_state(self, data: dict) -> None:
         """Put back pairs saved by :meth:`pair_state` (onto this free surface)."""
@@ -183,6 +192,12 @@ class GeneralContact:
         onset[:] = 0.0
         k[:] = 0.0
         face[i], onset[i], k[i] = j, data["onset"], data["stiffness"]
+        if self.friction > 0.0 and "tangential_force" in data:
+            ft, bary = self._slip[0]
+            ft[:] = 0.0
+            bary[:] = 0.0
+            ft[:, i], bary[:, i] = data["tangential_force"], data["face_point"]
+            self.friction_dissipated = float(np.asarray(data["friction_dissipated"]).ravel()[0])
         self.lost = float(np.asarray(data["lost"]).ravel()[0])
         self.max_penetration = float(np.asarray(data["max_penetration"]).ravel()[0])
         self.max_onset_depth = float(np.asarray(data["max_onset_depth"]).ravel()[0])
@@ -218,10 +233,12 @@ class GeneralContact:
         """The contact forces at displacement u added into f, the pairs' history moved on; returns
         the ledger's contact energy (J): the pairs' potential plus the energy lost so far."""
         if self.snodes.size == 0:
-            return self.lost
-        e, n, deepest, lost = self._evaluate(u, f, self._pairs[1])
+            return self.lost + self.friction_dissipated
+        e, n, deepest, lost, dissipated = self._evaluate(u, f, self._pairs[1], self._slip[1])
         self._pairs.reverse()  # the new history is the current one
+        self._slip.reverse()
         self.lost += lost
+        self.friction_dissipated += dissipated
         self.energy, self.active = e, n
         if deepest > self.max_penetration:
             self.max_penetration = deepest
@@ -230,7 +247,7 @@ class GeneralContact:
             depth = -float(onset.min())
             if depth > self.max_onset_depth:
                 self.max_onset_depth = depth
-        return e + self.lost
+        return e + self.lost + self.friction_dissipated
 
     def peek(self, u, f) -> float:
         """The same forces into f without moving the history on (a recorder's second look at the
@@ -238,18 +255,23 @@ class GeneralContact:
         if self.snodes.size == 0:
             return 0.0
         ns = self.snodes.size
-        return self._evaluate(u, f, (np.zeros(ns, dtype=np.int64), np.zeros(ns), np.zeros(ns)))[0]
+        nf = self._slip[0][0].shape[1]
+        return self._evaluate(u, f, (np.zeros(ns, dtype=np.int64), np.zeros(ns), np.zeros(ns)),
+                              (np.zeros((3, nf)), np.zeros((3, nf))))[0]
 
-    def _evaluate(self, u, f, out):
+    def _evaluate(self, u, f, out, slip_out):
         if self._u_build is None or kc.max_moved2(u, self.snodes, self._u_build) > (0.5 * self.skin) ** 2:
             self._build(u)
         face, onset, k = self._pairs[0]
+        ft, bary = self._slip[0]
         return kc.contact_forces(self._ref, u, f, self.snodes, self.faces, self.floc, self.ptr, self.cand, self.ka,
-                                 self.skin, COS_MAX, BARYCENTRIC_TOL, self._normal, face, onset, k, *out)
+                                 self.skin, COS_MAX, BARYCENTRIC_TOL, self._normal, face, onset, k, *out,
+                                 self.friction, ft, bary, *slip_out)
 
     def describe(self) -> str:
         return (f"node-to-face penalty contact of the free surfaces, k_c = {self.penalty:.3g} N/m^3, "
-                f"skin {self.skin:.3g} m (frictionless)")
+                f"skin {self.skin:.3g} m, " + (f"Coulomb friction mu = {self.friction:g}" if self.friction > 0.0
+                                                else "frictionless"))
 
     def summary(self) -> dict:
         return {"penalty_N_per_m3": self.penalty, "penalty_default": not self.penalty_given,
@@ -258,7 +280,8 @@ class GeneralContact:
                 "surface_nodes": int(self.snodes.size), "surface_faces": int(self.faces.shape[0]),
                 "pair_list_builds": self.n_builds, "active_pairs_last": int(self.active),
                 "max_penetration_m": self.max_penetration, "max_penetration_rel": self.max_penetration / self.h,
-                "max_onset_depth_m": self.max_onset_depth, "energy_lost_J": self.lost}
+                "max_onset_depth_m": self.max_onset_depth, "energy_lost_J": self.lost,
+                "friction_dissipated_J": self.friction_dissipated}
 
 
 __all__ = ["GeneralContact", "validate", "tet_size", "PENALTY_MULTIPLE", "SKIN_FRACTION"]

@@ -495,9 +495,9 @@ CASES: tuple[Case, ...] = (
          edit=(("contact", {"penalty": "stiff"}),)),
     Case("contact-skin-zero", "a contact skin of zero", "[contact] skin = 0 m is out of range: it must be > 0",
          edit=(("contact", {"skin": 0.0}),)),
-    Case("contact-friction", "contact friction, not implemented yet",
-         "[contact] friction = 0.3: friction is not implemented yet (frictionless contact only)",
-         edit=(("contact", {"friction": 0.3}),)),
+    Case("contact-friction", "a negative friction coefficient",
+         "[contact] friction = -0.3 is out of range: it must be >= 0",
+         edit=(("contact", {"friction": -0.3}),)),
     # --- bond regions ([[bond.regions]]) and gauges at points
     Case("region-not-array", "[bond] regions given as a single table", "[bond] regions must be an array of tables",
          edit=(("bond.regions", {"faces": {"group": "ligament"}}),)),

@@ -182,7 +182,7 @@ class ContactSpec:
     None values take the defaults from the mesh: penalty E / (4 h), skin 0.2 h (h the median tet edge)."""
 
     penalty: "float | dict | None" = None  # N/m^3 (or {"multiple_of_E": n, "per_length": h} from Python)
-    friction: float = 0.0  # Coulomb mu: only 0 (frictionless) is implemented
+    friction: float = 0.0  # Coulomb mu (0: frictionless)
     skin: float | None = None  # m: broad-phase margin, and the deepest penetration looked for
 
 

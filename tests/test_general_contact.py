@@ -89,6 +89,73 @@ def test_energy_error_is_the_steps_discretisation_error(offset):
     assert e1 > 3.0 * e2 and e1 < 2e-3 * r1.series["kinetic"][0], (e1, e2)
 
 
+class UpperMomentum(gf.SeriesRecorder):
+    """(3,) momentum of the upper block (N s)."""
+    name, units = "upper_momentum", "N s"
+
+    def prepare(self, system):
+        self.m = system.mass * (system.reference[2] > A + GAP / 2)
+        return (3,)
+
+    def sample(self, integ):
+        return (self.m * integ.state.v).sum(axis=1)
+
+
+def oblique(kind, friction, vx=20.0, vz=10.0, end=4.0e-5, dt=None):
+    """The upper block thrown at the lower one (at rest) at (vx, 0, -vz) m/s, sliding over it."""
+    sim = gf.Simulation(
+        mesh=two_blocks(), material=ALU, model=gf.Model(kind=kind), bond=BOND if kind == "particles" else None,
+        time=gf.Time(end=end, output_interval=2.0e-6, dt=dt), contact=gf.Contact(friction=friction),
+        initial=[gf.InitialVelocity((vx, 0.0, -vz), nodes=UPPER)])
+    sim.recorders = [UpperMomentum()]
+    return sim.run(progress=False)
+
+
+@pytest.mark.parametrize("kind", ["continuum", "particles"])
+def test_a_block_sliding_over_another_takes_mu_times_the_normal_impulse(kind):
+    """Coulomb: while the blocks slide, the tangential impulse is mu times the normal one; the
+    energy the slip takes is the ledger's friction dissipation (the ledger closes)."""
+    mu = 0.3
+    res = oblique(kind, mu)
+    s, series = res.summary, res.series
+    p = series["upper_momentum"]
+    jn, jt = p[-1, 2] - p[0, 2], p[-1, 0] - p[0, 0]
+    assert jn > 0.5 * abs(p[0, 2])  # it bounced off (its -z momentum turned)
+    assert jt < 0.0  # friction slows its sliding
+    # seen: -jt / jn = 0.2993 continuum, 0.2996 particles (the spring's stick phase at the start)
+    assert -jt / jn == pytest.approx(mu, rel=0.01), -jt / jn
+    assert abs(p[-1, 0] / p[0, 0]) > 0.5  # still sliding when it leaves (so sliding throughout)
+    assert np.abs(series["momentum"] - series["momentum"][0]).max() < 1e-12 * np.abs(p[0]).max()
+    gc = s["general_contact"]
+    ke0 = series["kinetic"][0]
+    assert gc["friction"] == mu and gc["friction_dissipated_J"] > 0.05 * ke0
+    # the slip's work is at most mu |J_n| times the initial sliding speed (the contact points slow
+    # down: friction turns the blocks; seen 2.60 J against 4.19 J)
+    m = 2789.0 * A ** 3
+    assert gc["friction_dissipated_J"] < mu * jn * p[0, 0] / m
+    # the ledger closes with it (without it the residual would be > 5 % of KE0)
+    tol = 0.015 if kind == "continuum" else 5e-4
+    assert np.abs(series["balance_residual"]).max() < tol * ke0
+    assert series["contact"][-1] == pytest.approx(gc["friction_dissipated_J"] + gc["energy_lost_J"], rel=1e-9)
+
+
+def test_a_high_friction_coefficient_makes_the_block_stick():
+    """mu = 5 against a tangential speed of a fifth of the normal one: the tangential impulse stays
+    far inside the Coulomb cone (the contact sticks, and the tangential springs give back what they
+    took, as a rough elastic ball does), the ledger closes; mu = 0 takes nothing."""
+    res = oblique("continuum", 5.0, vx=2.0)
+    p = res.series["upper_momentum"]
+    jn, jt = p[-1, 2] - p[0, 2], p[-1, 0] - p[0, 0]
+    assert jn > 0.0 and abs(jt) < 0.1 * jn  # seen jt / jn = 0.0028 (mu jn would be 5 jn)
+    ke0 = res.series["kinetic"][0]
+    assert np.abs(res.series["balance_residual"]).max() < 0.015 * ke0
+    free = oblique("continuum", 0.0, vx=2.0)
+    assert free.summary["general_contact"]["friction_dissipated_J"] == 0.0
+    # frictionless: only the tilt of the deformed faces' normals gives an x impulse (seen 0.08 of the
+    # sticking one)
+    assert abs(free.series["upper_momentum"][-1, 0] - free.series["upper_momentum"][0, 0]) < 0.2 * abs(jt)
+
+
 @pytest.mark.parametrize("kind", ["continuum", "particles"])
 def test_penetration_at_10_m_per_s_below_one_percent_of_the_tet_size(kind):
     res = collide(kind, v_lower=10.0, v_upper=0.0, end=3.0e-5, offset=(0.0, 0.0))
@@ -215,7 +282,7 @@ def test_contact_shortens_the_stable_step_by_its_stiffness():
 @pytest.mark.parametrize("contact, expect", [
     (gf.Contact(penalty=-1.0), "contact penalty must be a finite number > 0 in N/m^3"),
     (gf.Contact(skin=0.0), "contact skin must be a finite number > 0 in m"),
-    (gf.Contact(friction=0.3), "friction is not implemented yet"),
+    (gf.Contact(friction=-0.3), "contact friction must be a finite number >= 0"),
     (gf.Contact(penalty={"multiple_of_E": 1.0}), "contact penalty table must have the keys"),
     ("yes", "contact must be a gdem_fracture.Contact"),
 ])
@@ -231,7 +298,7 @@ def test_bad_contact_from_python_is_one_input_error(contact, expect):
     ({"penalty": "stiff"}, "[contact] penalty must be a number in N/m^3"),
     ({"penalty": {"multiple_of_E": 1.0, "per_lenght": 1e-3}}, "unknown key 'per_lenght'"),
     ({"skin": -1e-4}, "[contact] skin = -0.0001 m is out of range: it must be > 0"),
-    ({"friction": 0.4}, "[contact] friction = 0.4: friction is not implemented yet"),
+    ({"friction": -0.4}, "[contact] friction = -0.4 is out of range: it must be >= 0"),
     ({"penalti": 1e15}, "unknown key 'penalti' in [contact]; did you mean 'penalty'?"),
 ])
 def test_bad_contact_section_is_one_line(section, expect):

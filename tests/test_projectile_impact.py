@@ -373,10 +373,13 @@ def test_ledger_closes_while_fragments_collide(fast_run):
     assert gc["max_onset_depth_m"] > 0.0 and 0.0 <= gc["energy_lost_J"] < 0.01 * ke0
 
 
-def test_resume_mid_collision_is_bitwise(tmp_path):
+@pytest.mark.parametrize("friction", [0.0, 0.3])
+def test_resume_mid_collision_is_bitwise(tmp_path, friction):
     """A run stopped while the ball presses on the plate and bonds break, then resumed, gives the
-    uninterrupted results bit for bit: the contact's pair history is in the checkpoint."""
-    short = ["initial.0.velocity=[0.0, 0.0, -40.0]", "time.end=1.5e-5", "output.plots=false"]
+    uninterrupted results bit for bit: the contact's pair history (with friction, its tangential
+    forces and anchor points) is in the checkpoint."""
+    short = ["initial.0.velocity=[0.0, 0.0, -40.0]", "time.end=1.5e-5", "output.plots=false",
+             f"contact.friction={friction}"]
     n = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
@@ -393,5 +396,6 @@ def test_resume_mid_collision_is_bitwise(tmp_path):
     assert full.summary["general_contact"]["pair_list_builds"] > 0 and full.summary["n_bonds_deleted"] > 0
     for key in ("kinetic", "contact", "balance_residual", "momentum", "bond", "dissipated"):
         np.testing.assert_array_equal(full.series[key], res.series[key], err_msg=key)
-    for key in ("max_penetration_m", "max_onset_depth_m", "energy_lost_J"):
+    for key in ("max_penetration_m", "max_onset_depth_m", "energy_lost_J", "friction_dissipated_J"):
         assert again["general_contact"][key] == full.summary["general_contact"][key], key
+    assert (full.summary["general_contact"]["friction_dissipated_J"] > 0.0) == (friction > 0.0)

@@ -46,7 +46,8 @@ def contact_pairs(gc, u: np.ndarray) -> dict:
     paired = np.full(ns, -1, dtype=np.int64)
     kc.contact_forces(gc._ref, u, np.zeros_like(u), gc.snodes, gc.faces, gc.floc, ptr, cand, gc.ka, gc.skin,
                       COS_MAX, BARYCENTRIC_TOL, np.zeros((3, ns)), np.full(ns, -1, dtype=np.int64), np.zeros(ns),
-                      np.zeros(ns), paired, np.zeros(ns), np.zeros(ns))  # no history: every pair new
+                      np.zeros(ns), paired, np.zeros(ns), np.zeros(ns), 0.0, np.zeros((3, 0)), np.zeros((3, 0)),
+                      np.zeros((3, 0)), np.zeros((3, 0)))  # no history: every pair new
     kernel_nodes = int(np.count_nonzero(paired >= 0))
     empty["kernel_nodes"] = kernel_nodes
     x = gc._ref + u

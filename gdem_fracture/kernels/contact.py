@@ -209,7 +209,7 @@ def _plane_gap(ref, u, faces, fc, x0, x1, x2):
 
 @nb.njit(cache=True)
 def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max, tol, normal,
-                   pface, onset, kpair, pface_out, onset_out, kpair_out):
+                   pface, onset, kpair, pface_out, onset_out, kpair_out, friction, ft, bary, ft_out, bary_out):
     """Penalty forces of the contact pairs added into f (3, N). ``ka`` (ns,): k_c A_node (N/m);
     ``normal`` (3, ns): scratch for the nodes' current normals.
 
@@ -226,8 +226,20 @@ def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max
     the ``*_out`` arrays (the same arrays as the inputs are not allowed). Evaluating twice at the
     same u with the history of the first evaluation gives the same forces and no more loss.
 
+    Coulomb friction (``friction`` = mu > 0; with 0 the arrays below are not touched): a pair also
+    carries its tangential force ``ft`` (3, ns) on the node and ``bary`` (3, ns), the barycentric
+    weights of the face point the node was over at the last evaluation. The node's slip since then,
+    Delta, is the tangential part of x_node - (that material point of the face, now); the trial force
+    is the old one turned into the face's tangent plane (its length kept) minus k Delta (the pair's
+    k: a tangential spring as stiff as the normal one, so the stable step is unchanged), and it is
+    cut back to mu |f_n| when longer (sliding). Its energy |f_t|^2 / 2k is recoverable; the work the
+    slip does beyond it, D = -1/2 (f_t,old + f_t) . Delta - (|f_t|^2 - |f_t,old|^2) / 2k (0 while
+    sticking, > 0 while sliding; the spring's energy when its pair ends), is returned as
+    ``dissipated``. A pair that begins starts with f_t = 0; one that switches faces keeps f_t (turned
+    into the new tangent plane, cut back to mu |f_n|).
+
     Returns (energy of the pairs J, pairs with a force, largest penetration of a paired node m,
-    energy lost at switches and ends J)."""
+    energy lost at switches and ends J, energy dissipated by friction J)."""
     ns = snodes.shape[0]
     nf = faces.shape[0]
     normal[:, :] = 0.0
@@ -253,11 +265,17 @@ def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max
     active = 0
     deepest = 0.0
     lost = 0.0
+    dissipated = 0.0
+    fric = friction > 0.0
     for i in range(ns):
         prev = pface[i]
         pface_out[i] = -1
         onset_out[i] = 0.0
         kpair_out[i] = 0.0
+        if fric:
+            for c in range(3):
+                ft_out[c, i] = 0.0
+                bary_out[c, i] = 0.0
         if prev < 0 and ptr[i + 1] == ptr[i]:
             continue
         n = snodes[i]
@@ -345,6 +363,8 @@ def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max
         if best < 0:
             if going_on:
                 lost += 0.5 * kpair[i] * e_prev * e_prev
+            if fric and prev >= 0 and kpair[i] > 0.0:  # the tangential spring lets go
+                dissipated += 0.5 * (ft[0, i] ** 2 + ft[1, i] ** 2 + ft[2, i] ** 2) / kpair[i]
             continue
         k = kpair[i] if going_on else ka[i]
         if going_on and best == prev:  # the pair goes on: its onset as it was
@@ -362,12 +382,69 @@ def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max
         kpair_out[i] = k
         if -bg > deepest:
             deepest = -bg
-        if e == 0.0:
-            continue
-        s = -k * e  # > 0: the force on the node along the triangle's normal
+        s = -k * e  # >= 0: the force on the node along the triangle's normal
         f0 = s * bn0
         f1 = s * bn1
         f2 = s * bn2
+        if fric:
+            t0 = t1 = t2 = 0.0  # the tangential force on the node
+            if prev >= 0 and kpair[i] > 0.0:
+                o0 = ft[0, i]
+                o1 = ft[1, i]
+                o2 = ft[2, i]
+                om2 = o0 * o0 + o1 * o1 + o2 * o2
+                on = o0 * bn0 + o1 * bn1 + o2 * bn2
+                o0 -= on * bn0
+                o1 -= on * bn1
+                o2 -= on * bn2
+                ot2 = o0 * o0 + o1 * o1 + o2 * o2
+                if ot2 > 0.0:  # turned into the tangent plane, its length kept
+                    r = np.sqrt(om2 / ot2)
+                    o0 *= r
+                    o1 *= r
+                    o2 *= r
+                d0 = d1 = d2 = 0.0  # the slip since the last evaluation (on the same face only)
+                if best == prev:
+                    for c in range(3):
+                        xc = 0.0
+                        for j in range(3):
+                            pj = faces[best, j]
+                            xc += bary[j, i] * (ref[c, pj] + u[c, pj])
+                        if c == 0:
+                            d0 = xs0 - xc
+                        elif c == 1:
+                            d1 = xs1 - xc
+                        else:
+                            d2 = xs2 - xc
+                    dn_ = d0 * bn0 + d1 * bn1 + d2 * bn2
+                    d0 -= dn_ * bn0
+                    d1 -= dn_ * bn1
+                    d2 -= dn_ * bn2
+                t0 = o0 - k * d0
+                t1 = o1 - k * d1
+                t2 = o2 - k * d2
+                tt = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+                cap = friction * s
+                if tt > cap:  # sliding: back onto the Coulomb cone
+                    r = cap / tt if tt > 0.0 else 0.0
+                    t0 *= r
+                    t1 *= r
+                    t2 *= r
+                d = -0.5 * ((o0 + t0) * d0 + (o1 + t1) * d1 + (o2 + t2) * d2) \
+                    - 0.5 * (t0 * t0 + t1 * t1 + t2 * t2) / k + 0.5 * om2 / kpair[i]
+                dissipated += d
+            ft_out[0, i] = t0
+            ft_out[1, i] = t1
+            ft_out[2, i] = t2
+            bary_out[0, i] = bl0
+            bary_out[1, i] = bl1
+            bary_out[2, i] = bl2
+            energy += 0.5 * (t0 * t0 + t1 * t1 + t2 * t2) / k
+            f0 += t0
+            f1 += t1
+            f2 += t2
+        if f0 == 0.0 and f1 == 0.0 and f2 == 0.0:
+            continue
         f[0, n] += f0
         f[1, n] += f1
         f[2, n] += f2
@@ -384,5 +461,6 @@ def contact_forces(ref, u, f, snodes, faces, floc, ptr, cand, ka, depth, cos_max
         f[1, p2] -= bl2 * f1
         f[2, p2] -= bl2 * f2
         energy += 0.5 * k * e * e
-        active += 1
-    return energy, active, deepest, lost
+        if e < 0.0:
+            active += 1
+    return energy, active, deepest, lost, dissipated

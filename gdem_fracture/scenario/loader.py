@@ -776,7 +776,7 @@ def _parse_failure(doc: dict, model: ModelSpec, bond: BondSpec, base_dir: Path |
 
 
 def _parse_contact(doc: dict, model: ModelSpec, material: MaterialSpec) -> ContactSpec | None:
-    """[contact] penalty (N/m^3 or { multiple_of_E, per_length }), friction (0 only), skin (m):
+    """[contact] penalty (N/m^3 or { multiple_of_E, per_length }), friction (Coulomb mu >= 0), skin (m):
     general contact among free surfaces (gdem_fracture.contact); None without the section."""
     if "contact" not in doc:
         return None
@@ -792,10 +792,7 @@ def _parse_contact(doc: dict, model: ModelSpec, material: MaterialSpec) -> Conta
             raise InputError(f"[contact] penalty = {_g(penalty)} N/m^3 is out of range: it must be > 0",
                              "give a penalty > 0 N/m^3, e.g. penalty = { multiple_of_E = 10.0, per_length = 1.0e-3 }, "
                              "or leave it out for E / (4 h)")
-    friction = n.number("friction", "", 0.0, ge=0.0, example="0.0", meaning="the Coulomb friction coefficient")
-    if friction > 0.0:
-        raise InputError(f"[contact] friction = {_g(friction)}: friction is not implemented yet (frictionless "
-                         "contact only)", "set friction = 0.0 or leave it out")
+    friction = n.number("friction", "", 0.0, ge=0.0, example="0.3", meaning="the Coulomb friction coefficient")
     skin = n.number("skin", "m", None, gt=0.0, example="1.0e-4") if n.has("skin") else None
     return ContactSpec(penalty=penalty, friction=friction, skin=skin)
 
