@@ -3,7 +3,8 @@
 Three short runs of shipped scenarios: the thesis rod (particles, sections, a reference solution),
 the coarse DCB with weak bonds (velocity loads -> reactions, a gauge, bonds deleted in the first
 0.1 ms -> the deletion log, law state in the checkpoint) and the coarse Petersson beam in adaptive
-mode (faces inserted -> the insertion log, the adaptive checkpoint history). For results.h5, the field
+mode (faces inserted -> the insertion log, the adaptive checkpoint history), and the coarse projectile
+scene with friction (general contact's pair history in the checkpoint). For results.h5, the field
 snapshots and checkpoint.h5 of both:
 
 * every group, dataset and attribute in the files is listed in the document;
@@ -37,6 +38,9 @@ RUNS = {
     # ligament is inserted at 9.3 ms)
     "adaptive": ("petersson_beam_adaptive_coarse.toml", ["time.end=0.0096", "output.field_interval=0.0048",
                                                          "output.plots=false"]),
+    # general contact with friction: the pair history in the checkpoint (the ball presses on the plate)
+    "contact": ("projectile_impact_coarse.toml", ["time.end=1e-5", "output.field_interval=5e-6", "output.plots=false",
+                                                  "contact.friction=0.3"]),
 }
 FILES = ("results.h5", "fields/NNNNN.h5", "checkpoint.h5")
 ENVIRONMENT_DEPENDENT = {"/@git_commit", "/@git_dirty"}

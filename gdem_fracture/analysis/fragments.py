@@ -150,7 +150,8 @@ def state_from_run(system, run_dir, snapshot: int = -1, min_tets: int = 2) -> di
     """:func:`fragment_state` of a finished run of a projectile scene, read from its folder: the
     field snapshot ``snapshot`` (``fields/NNNNN.h5``, default the last) and the deletion log of
     ``results.h5`` (the bonds deleted up to the snapshot's time are taken out of ``system``, a
-    freshly built system of the same scenario, and its general contact's free surface rebuilt).
+    freshly built system of the same scenario, and its general contact's free surface rebuilt; called
+    again on the same system with a later snapshot, it takes out the bonds deleted since).
     Adds ``time_s`` and the projectile's mass-weighted mean velocity ``projectile_velocity_m_s``."""
     from pathlib import Path
 
@@ -170,6 +171,8 @@ def state_from_run(system, run_dir, snapshot: int = -1, min_tets: int = 2) -> di
         else:
             times, bonds = np.zeros(0), np.zeros(0, np.int64)
     gone = bonds[times <= t]
+    n_gone = int(gone.size)
+    gone = gone[system.active[gone] != 0]  # those not deleted yet in ``system`` (a second call: the new ones)
     b = system.assembly.bonds
     ft = system.assembly.face_table
     system.active[gone] = 0
@@ -186,7 +189,7 @@ def state_from_run(system, run_dir, snapshot: int = -1, min_tets: int = 2) -> di
     m = system.mass[nodes]
     out["time_s"] = t
     out["projectile_velocity_m_s"] = (v[:, nodes] * m).sum(axis=1) / m.sum()
-    out["bonds_deleted"] = int(gone.size)
+    out["bonds_deleted"] = n_gone
     return out
 
 
