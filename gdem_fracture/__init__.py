@@ -10,7 +10,7 @@ __version__ = "0.1.0"
 _API = ("Simulation", "Results", "Fields", "Bond", "Material", "Model", "Time", "Output", "Reference", "Traction",
         "Velocity", "Failure", "Gauge", "RandomField", "Box", "Plane", "Group", "Constant", "SmoothRamp", "HalfSine",
         "ThesisPulse", "Table", "rod", "notched_beam", "dcb", "SeriesRecorder", "BondRegion", "InitialVelocity",
-        "InitialVelocityField", "InitialRigidMotion", "Contact")
+        "InitialVelocityField", "InitialRigidMotion", "Contact", "Body")
 
 
 def __getattr__(name):

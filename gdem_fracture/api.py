@@ -51,6 +51,7 @@ Box, Plane, Group = _scene.BoxSelector, _scene.PlaneSelector, _scene.GroupSelect
 Material, Model, Time, Output, Reference = MaterialSpec, ModelSpec, TimeSpec, OutputSpec, ReferenceSpec
 Traction, Velocity, Failure = TractionLoad, VelocityLoad, FailureSpec
 Contact = _scene.ContactSpec
+Body = _scene.BodySpec  # Body(name, tets=<selector>, material=Material(...)): [[bodies]] (gdem_fracture.materials)
 
 
 # ----------------------------------------------------------------------------- meshes
@@ -196,10 +197,12 @@ class Simulation:
     def __init__(self, mesh, material: MaterialSpec, *, time: TimeSpec, bond: Bond | None = None, loads=(),
                  model: ModelSpec | None = None, output: OutputSpec | None = None,
                  reference: ReferenceSpec | None = None, recorders=(), name: str = "simulation",
-                 description: str = "", initial=(), contact=None):
+                 description: str = "", initial=(), contact=None, bodies=()):
         """``initial``: initial velocities (InitialVelocity, InitialVelocityField, InitialRigidMotion),
         applied once at t = 0 and summed (gdem_fracture.initial). ``contact``: a Contact, general
-        contact among the free surfaces (gdem_fracture.contact; None: none)."""
+        contact among the free surfaces (gdem_fracture.contact; None: none). ``bodies``: Body(name,
+        tets, material) parts with their own material (gdem_fracture.materials; the rest has
+        ``material``)."""
         tet_mesh = as_tet_mesh(mesh)
         if not isinstance(material, MaterialSpec):
             raise InputError(f"material must be a gdem_fracture.Material, got {type(material).__name__}",
@@ -224,6 +227,7 @@ class Simulation:
         from gdem_fracture.contact import validate as _check_contact
 
         contact = _check_contact(contact, material)
+        bodies = _check_bodies(bodies)
         if contact is not None and model.kind == "adaptive":
             raise InputError("contact does not apply to Model(kind=\"adaptive\") yet (its inserted faces have their "
                              "own contact)", "pass contact=None, or use kind \"continuum\" or \"particles\"")
@@ -254,7 +258,8 @@ class Simulation:
         mesh_spec = mesh if isinstance(mesh, MeshSpec) else MeshSpec(generator="file")
         scene = Scenario(name=name, description=description, mesh=mesh_spec, material=material, model=model,
                          bond=bond_spec, loads=tuple(loads), time=time, output=output or OutputSpec(progress=False, plots=False),
-                         reference=reference or ReferenceSpec(), failure=failure, initial=initial, contact=contact)
+                         reference=reference or ReferenceSpec(), failure=failure, initial=initial, contact=contact,
+                         bodies=bodies)
         self._init(dataclasses.replace(scene, document=describe_scene(scene)), tet_mesh)
         self.recorders = list(recorders)
 
@@ -329,6 +334,8 @@ class Simulation:
             from gdem_fracture.initial import validate as _check_initial
 
             parts["initial"] = _check_initial(parts["initial"])
+        if "bodies" in parts:
+            parts["bodies"] = _check_bodies(parts["bodies"])
         if "contact" in parts:
             from gdem_fracture.contact import validate as _check_contact
 
@@ -456,6 +463,29 @@ def _check_material(m: MaterialSpec) -> None:
     if not (-1.0 < m.poisson_ratio < 0.5):
         raise InputError(f"material poisson_ratio must lie in (-1, 0.5), got {m.poisson_ratio!r}",
                          "give e.g. poisson_ratio = 0.3")
+
+
+def _check_bodies(bodies) -> tuple:
+    """Python ``Body`` parts checked: one InputError line per bad one."""
+    out, names = [], set()
+    for i, b in enumerate(bodies or ()):
+        if not isinstance(b, _scene.BodySpec):
+            raise InputError(f"body {i} must be a gdem_fracture.Body, got {type(b).__name__}",
+                             "pass bodies=[Body(name, tets=Group('ball'), material=Material(...))]")
+        if not isinstance(b.name, str) or not b.name or b.name in names or b.name == "material":
+            raise InputError(f"body {i} needs a name of its own, got {b.name!r}", "give every Body a distinct name")
+        names.add(b.name)
+        if not isinstance(b.tets, (_scene.BoxSelector, _scene.PlaneSelector, _scene.GroupSelector)):
+            raise InputError(f"body '{b.name}': tets must be a Box, Plane or Group, got {type(b.tets).__name__}",
+                             "pass tets=Group('<volume group>') or Box(lo, hi)")
+        if not isinstance(b.material, MaterialSpec):
+            raise InputError(f"body '{b.name}': material must be a gdem_fracture.Material", "pass material=Material(...)")
+        try:
+            _check_material(b.material)
+        except InputError as exc:
+            raise InputError(f"body '{b.name}': {exc.problem}", exc.fix) from None
+        out.append(b)
+    return tuple(out)
 
 
 def describe_scene(scene: Scenario) -> dict:

@@ -147,6 +147,10 @@ class Damper:
         self.resets = 0
         self._allocate(velocities, inv_m)
         if self.beta > 0.0:
+            tm = getattr(system, "tet_material", None)
+            if tm is not None and not tm.uniform:
+                raise InputError("[model] stiffness_damping does not work with [[bodies]] of other materials yet",
+                                 "use local_damping, kinetic_damping or mass damping, or one material")
             self._prepare_stiffness()
 
     def _allocate(self, velocities, inv_m):

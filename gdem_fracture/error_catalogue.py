@@ -498,6 +498,13 @@ CASES: tuple[Case, ...] = (
     Case("contact-friction", "a negative friction coefficient",
          "[contact] friction = -0.3 is out of range: it must be >= 0",
          edit=(("contact", {"friction": -0.3}),)),
+    # --- bodies of several materials ([[bodies]], gdem_fracture/materials.py)
+    Case("body-modulus-units", "a body's Young's modulus in GPa", "body 'tip' young_modulus = 210 Pa",
+         edit=(("bodies", [{"name": "tip", "tets": {"box": {"min": [-1.0, -1.0, 0.4], "max": [1.0, 1.0, 1.0]}},
+                            "density": 7850.0, "young_modulus": 210.0, "poisson_ratio": 0.29}]),)),
+    Case("body-no-tets", "a body whose box holds no tet", "body 'far' (box min=",
+         edit=(("bodies", [{"name": "far", "tets": {"box": {"min": [5.0, 5.0, 5.0], "max": [6.0, 6.0, 6.0]}},
+                            "density": 7850.0, "young_modulus": 210.0e9, "poisson_ratio": 0.29}]),)),
     # --- bond regions ([[bond.regions]]) and gauges at points
     Case("region-not-array", "[bond] regions given as a single table", "[bond] regions must be an array of tables",
          edit=(("bond.regions", {"faces": {"group": "ligament"}}),)),

@@ -115,7 +115,9 @@ class ExplicitIntegrator:
 
             self._damper = Damper(system, velocities, self.dt, self.inv_m, local_damping, stiffness_damping,
                                   kinetic_damping, kinetic_damping_correction)
-        if fused is not False and fusable(self.stages):
+        tm = getattr(system, "tet_material", None)
+        several = tm is not None and not tm.uniform  # [[bodies]]: the staged step (gdem_fracture.materials)
+        if fused is not False and not several and fusable(self.stages):
             from gdem_fracture.kernels.fused import FusedStepper
 
             self._fused = FusedStepper(system, self.inv_m)

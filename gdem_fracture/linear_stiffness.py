@@ -41,8 +41,17 @@ def element_stiffness(geometry, lam: float, mu: float, start: int = 0, stop: int
     return np.einsum("nki,kl,nlj->nij", B, isotropic_D(lam, mu), B) * geometry.volume[start:stop, None, None]
 
 
+def tet_stiffness(system, start: int = 0, stop: int | None = None) -> np.ndarray:
+    """(n, 12, 12) small-strain stiffness of the system's tets start..stop with their materials
+    (``[[bodies]]``: the sum of the lambda and the mu parts, gdem_fracture.materials)."""
+    from gdem_fracture.materials import scaled_geometries
+
+    parts = [element_stiffness(g, lam, mu, start, stop) for g, lam, mu in scaled_geometries(system)]
+    return parts[0] if len(parts) == 1 else parts[0] + parts[1]
+
+
 def _element_part(system) -> sp.coo_matrix:
-    Ke = element_stiffness(system.geometry, system.lam, system.mu)
+    Ke = tet_stiffness(system)
     T = Ke.shape[0]
     nodes = system.cells  # (T, 4) system nodes
     dofs = (3 * nodes[:, :, None] + np.arange(3)).reshape(T, 12)

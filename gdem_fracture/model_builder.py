@@ -100,10 +100,16 @@ def region_parameters(regions, mesh: TetMesh, params: dict) -> dict:
 def build_system(scenario: Scenario, mesh: TetMesh, kind: str | None = None):
     kind = kind or scenario.model.kind
     corot = scenario.model.kinematics == "corotational"
+    bodies = getattr(scenario, "bodies", ())
     if kind == "continuum":
-        return ContinuumSystem(mesh, scenario.material, corotational=corot)
+        return ContinuumSystem(mesh, scenario.material, corotational=corot, bodies=bodies)
     law = bond_law(scenario)
     if kind == "adaptive":
+        if bodies:
+            from gdem_fracture.errors import InputError
+
+            raise InputError('[[bodies]] (tets with their own material) do not work with [model] kind = "adaptive" yet',
+                             'use kind = "particles" or "continuum", or one material')
         return _adaptive_system(scenario, mesh, law, corot)
     params = _bond_parameters(scenario, mesh, law)
     failure = None
@@ -115,7 +121,7 @@ def build_system(scenario: Scenario, mesh: TetMesh, kind: str | None = None):
                           contact=spec.contact, contact_stiffness=spec.contact_stiffness)
     unbonded = _interior_faces(mesh, scenario.bond.unbonded, "unbonded", "the faces of the pre-crack")
     return ParticleSystem(mesh, scenario.material, law, params, corotational=corot, failure=failure,
-                          unbonded=unbonded)
+                          unbonded=unbonded, bodies=bodies)
 
 
 def _bond_parameters(scenario: Scenario, mesh: TetMesh, law) -> dict:

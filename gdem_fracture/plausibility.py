@@ -394,7 +394,7 @@ def gershgorin_dt(system) -> float:
     """The Gershgorin bound of the stable step (s; <= the Lanczos limit), without the Lanczos."""
     from gdem_fracture.stable_dt import _bond_row_sums, _shared_row_sums, _tet_row_sums
 
-    tet_rows = _shared_row_sums(system, _tet_row_sums(system.geometry, system.lam, system.mu))
+    tet_rows = _shared_row_sums(system, _tet_row_sums(system))
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         w2 = float(np.max((tet_rows + _bond_row_sums(system)[None, :]).max(axis=0) / system.mass))
         return 2.0 / math.sqrt(w2) if math.isfinite(w2) and w2 > 0 else 0.0

@@ -428,6 +428,7 @@ class Run:
             "n_bonds_deleted": len(integ.deletions),
             "n_bonds_unbonded": getattr(system, "n_unbonded", 0),
             "general_contact": integ._contact.summary() if integ._contact is not None else None,
+            "bodies": (integ.system.tet_material.summary() if getattr(self.scenario, "bodies", ()) else None),
             "adaptive": system.summary() if system.kind == "adaptive" else None,
             "mesh_quality": {k: v for k, v in self.model.quality.items() if np.isscalar(v)},
             "loads": [{"name": tr.name, "faces": tr.n_faces, "area_m2": tr.area} for tr in self.tractions],

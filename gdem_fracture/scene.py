@@ -110,6 +110,15 @@ class MaterialSpec:
 
 
 @dataclass(frozen=True)
+class BodySpec:
+    """``[[bodies]]``: tets with their own material (gdem_fracture.materials)."""
+
+    name: str
+    tets: "Selector"
+    material: MaterialSpec
+
+
+@dataclass(frozen=True)
 class ModelSpec:
     kind: Literal["particles", "continuum", "adaptive"] = "particles"
     kinematics: Literal["corotational", "small_strain"] = "corotational"
@@ -310,6 +319,7 @@ class Scenario:
     failure: FailureSpec = field(default_factory=FailureSpec)
     initial: tuple = ()  # Initial (InitialVelocity, InitialVelocityField, InitialRigidMotion), summed
     contact: "ContactSpec | None" = None  # [contact]: general contact among free surfaces (None: off)
+    bodies: tuple = ()  # BodySpec: tets with their own material ([[bodies]]; the rest has ``material``)
     source: Path | None = None
     document: dict = field(default_factory=dict)  # the validated TOML document, stored in results
     overrides: tuple = ()  # the ``section.key=value`` changes applied to the file (--set, or from Python)

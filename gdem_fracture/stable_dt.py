@@ -24,8 +24,7 @@ import scipy.sparse.linalg as sla
 
 import constitutive
 from gdem_fracture.kernels.codegen import bond_kernel_module
-from gdem_fracture.kernels.tet_element import NO_STRESS, element_forces
-from gdem_fracture.linear_stiffness import element_stiffness
+from gdem_fracture.materials import tet_forces
 
 
 @dataclass
@@ -61,14 +60,17 @@ class StableStep:
         return text
 
 
-def _tet_row_sums(geometry, lam, mu):
-    """(3, 4T) Gershgorin row sums sum_j |K_ij| of the element stiffness, per node and dof."""
-    T = geometry.volume.shape[0]
+def _tet_row_sums(system):
+    """(3, 4T) Gershgorin row sums sum_j |K_ij| of the element stiffness, per node and dof (each
+    tet with its material)."""
+    from gdem_fracture.linear_stiffness import tet_stiffness
+
+    T = system.geometry.volume.shape[0]
     out = np.empty((3, 4 * T))
     chunk = 50_000
     for s in range(0, T, chunk):
         e = min(T, s + chunk)
-        rows = np.abs(element_stiffness(geometry, lam, mu, s, e)).sum(axis=2).reshape(e - s, 4, 3)
+        rows = np.abs(tet_stiffness(system, s, e)).sum(axis=2).reshape(e - s, 4, 3)
         for a in range(4):  # exploded node a*T + t
             out[:, a * T + s: a * T + e] = rows[:, a, :].T
     return out
@@ -132,7 +134,6 @@ def _stiffness_product(system):
         return apply
     linear = bond_kernel_module(constitutive.get_law("linear_elastic")).bond_forces
     ft = system.assembly.face_table
-    g = system.geometry
     params = np.array([system.elastic_bond_stiffness()])
     dummy = np.zeros((0, 3, 1))
     no_energy = np.zeros((4, 0))
@@ -147,7 +148,7 @@ def _stiffness_product(system):
     no_tet_energy = np.zeros(0)
 
     def apply(v, out):
-        element_forces(v, out, g.grad, g.volume, system.lam, system.mu, False, no_tet_energy, NO_STRESS)
+        tet_forces(system, v, out, False, no_tet_energy)
         linear(system.reference, v, out, coef, ft.own, ft.partner, ft.bond, no_contact, 0.0, params, no_field,
                dummy, dummy, no_energy)
         np.negative(out, out=out)
@@ -160,7 +161,11 @@ def _memo_key(system, tol, use_lanczos):
           getattr(system, "contact_stiffness", 0.0))
     digest = hashlib.blake2b(np.ascontiguousarray(system.mass).view(np.uint8), digest_size=16).hexdigest()
     kc = float(getattr(getattr(system, "general_contact", None), "penalty", 0.0))
-    return (float(tol), bool(use_lanczos), system.n_nodes, float(system.lam), float(system.mu), float(kb), digest, kc)
+    tm = getattr(system, "tet_material", None)
+    moduli = "" if tm is None or tm.uniform else hashlib.blake2b(
+        np.ascontiguousarray(np.concatenate([tm.lam, tm.mu])).view(np.uint8), digest_size=16).hexdigest()
+    return (float(tol), bool(use_lanczos), system.n_nodes, float(system.lam), float(system.mu), float(kb), digest, kc,
+            moduli)
 
 
 def stable_time_step(system, tol: float = 1e-5, use_lanczos: bool = True) -> StableStep:
@@ -182,7 +187,7 @@ def stable_time_step(system, tol: float = 1e-5, use_lanczos: bool = True) -> Sta
 
 def _stable_time_step(system, tol: float, use_lanczos: bool) -> StableStep:
     m = system.mass
-    tet_rows = _shared_row_sums(system, _tet_row_sums(system.geometry, system.lam, system.mu))
+    tet_rows = _shared_row_sums(system, _tet_row_sums(system))
     bond_rows = _bond_row_sums(system)
     gc_rows = _general_contact_rows(system)
     gersh = (tet_rows + (bond_rows + gc_rows)[None, :]).max(axis=0) / m
@@ -286,7 +291,7 @@ def mass_scaling(system, dt_target: float, safety_factor: float) -> dict:
     (and its fraction of all nodes), the contact nodes and how many of them got mass, and the
     step the contact margin was set for (None without contact nodes).
     """
-    tet_rows = _shared_row_sums(system, _tet_row_sums(system.geometry, system.lam, system.mu))
+    tet_rows = _shared_row_sums(system, _tet_row_sums(system))
     rows = (tet_rows + (_bond_row_sums(system) + _general_contact_rows(system))[None, :]).max(axis=0)
     needed = rows * (dt_target / safety_factor) ** 2 / 4.0
     m0 = system.mass.copy()

@@ -24,6 +24,7 @@ from gdem_fracture.kernels import continuum as ck
 from gdem_fracture.kernels import kernel_index
 from gdem_fracture.kernels.codegen import KernelSpec, bond_kernel_module
 from gdem_fracture.kernels.tet_element import NO_STRESS, element_forces, lame
+from gdem_fracture.materials import tet_forces
 from gdem_fracture.mesh.tet_mesh import TetMesh
 from gdem_fracture.particles import ParticleAssembly, TetGeometry, split_mesh
 from gdem_fracture.scene import MaterialSpec
@@ -53,13 +54,17 @@ DELETION_FIELDS = ("time", "bond", "x", "y", "z", "tet_a", "tet_b", "normal_open
                    "mode_mixity", "dissipated", "released")
 
 
-def elastic_body(system, mesh: TetMesh, material: MaterialSpec, corotational: bool) -> None:
-    """What every system holds of its body: the mesh, the material and its Lame constants, and
-    whether the tets are co-rotated (else small strain)."""
+def elastic_body(system, mesh: TetMesh, material: MaterialSpec, corotational: bool, bodies=()) -> None:
+    """What every system holds of its body: the mesh, the material and its Lame constants, the
+    material of every tet (``[[bodies]]``: gdem_fracture.materials), and whether the tets are
+    co-rotated (else small strain)."""
+    from gdem_fracture.materials import tet_materials
+
     system.mesh = mesh
     system.material = material
     system.corotational = bool(corotational)
     system.lam, system.mu = lame(material.young_modulus, material.poisson_ratio)
+    system.tet_material = tet_materials(mesh, material, bodies)
 
 
 class ParticleSystem:
@@ -67,13 +72,13 @@ class ParticleSystem:
 
     def __init__(self, mesh: TetMesh, material: MaterialSpec, law: TractionSeparationLaw,
                  law_parameters: dict, corotational: bool = True, failure: Failure | None = None,
-                 unbonded: np.ndarray | None = None):
+                 unbonded: np.ndarray | None = None, bodies=()):
         """``law_parameters``: name -> value, or -> array (n_bonds,) for a per-bond field.
         ``unbonded``: (n_bonds,) bool, interior faces left without a bond (a pre-crack; their
         faces meet in compression-only contact when the failure stage has contact on)."""
-        self.assembly: ParticleAssembly = split_mesh(mesh, material.density)
+        elastic_body(self, mesh, material, corotational, bodies)
+        self.assembly: ParticleAssembly = split_mesh(mesh, self.tet_material.density)
         a = self.assembly
-        elastic_body(self, mesh, material, corotational)
         self.law = law
         self.law_parameters = dict(law_parameters)
         self.n_nodes = a.n_nodes
@@ -194,7 +199,10 @@ class ParticleSystem:
     def forces(self, u: np.ndarray, f: np.ndarray, with_energy: bool = False) -> Energies | None:
         g = self.geometry
         energy = np.zeros((4, self.n_tets)) if with_energy else self._no_energy
-        element_forces(u, f, g.grad, g.volume, self.lam, self.mu, self.corotational, energy[0], NO_STRESS)
+        if self.tet_material.uniform:
+            element_forces(u, f, g.grad, g.volume, self.lam, self.mu, self.corotational, energy[0], NO_STRESS)
+        else:
+            tet_forces(self, u, f, self.corotational, energy[0])
         self._bond_stage(u, f, energy)
         if self.state_old.shape[0]:
             self.state_old, self.state_new = self.state_new, self.state_old
@@ -298,8 +306,8 @@ class ContinuumSystem:
 
     kind = "continuum"
 
-    def __init__(self, mesh: TetMesh, material: MaterialSpec, corotational: bool = True):
-        elastic_body(self, mesh, material, corotational)
+    def __init__(self, mesh: TetMesh, material: MaterialSpec, corotational: bool = True, bodies=()):
+        elastic_body(self, mesh, material, corotational, bodies)
         self.geometry = TetGeometry.from_mesh(mesh)
         self.n_nodes = mesh.n_points
         self.n_tets = mesh.n_tets
@@ -310,8 +318,12 @@ class ContinuumSystem:
         counts = np.bincount(self.node_of, minlength=self.n_nodes)
         self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         self.members = order.astype(np.int64)
-        vol4 = np.tile(self.geometry.volume / 4.0, 4)
-        self.mass = material.density * np.bincount(self.node_of, weights=vol4, minlength=self.n_nodes)
+        if self.tet_material.uniform:
+            vol4 = np.tile(self.geometry.volume / 4.0, 4)
+            self.mass = material.density * np.bincount(self.node_of, weights=vol4, minlength=self.n_nodes)
+        else:
+            m4 = np.tile(self.tet_material.density * self.geometry.volume / 4.0, 4)
+            self.mass = np.bincount(self.node_of, weights=m4, minlength=self.n_nodes)
         self.reference = np.ascontiguousarray(mesh.points.T)
         self.mesh_node = np.arange(self.n_nodes, dtype=np.int64)
         self.cells = mesh.tets.astype(np.int64)
@@ -331,7 +343,8 @@ class ContinuumSystem:
             # compiled product; no exploded copies, no gather or scatter)
             indptr, indices, slot = ck.bsr_structure(mesh.tets, self.n_nodes)
             vals = np.zeros((9, indices.shape[0]))
-            ck.assemble_bsr(slot, self.geometry.grad, self.geometry.volume, self.lam, self.mu, vals)
+            for volume, lam, mu in self.tet_material.passes(self.geometry.volume):
+                ck.assemble_bsr(slot, self.geometry.grad, volume, lam, mu, vals)
             self._bsr = (indptr, indices, vals)
 
     def forces(self, u: np.ndarray, f: np.ndarray, with_energy: bool = False) -> Energies | None:
@@ -349,7 +362,11 @@ class ContinuumSystem:
         ck.gather(u, self.node_of, self._u_exp)
         g = self.geometry
         energy = self._energy if with_energy else self._no_energy
-        element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational, energy, NO_STRESS)
+        if self.tet_material.uniform:
+            element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational, energy,
+                           NO_STRESS)
+        else:
+            tet_forces(self, self._u_exp, self._f_exp, self.corotational, energy)
         ck.scatter_sum(self._f_exp, self.indptr, self.members, f)
         if not with_energy:
             return None

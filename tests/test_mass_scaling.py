@@ -123,7 +123,7 @@ def test_the_contact_nodes_get_the_margin_at_the_step_the_run_takes(dcb_file):
     m0 = system.mass.copy()
     info = sd.mass_scaling(system, sc.time.mass_scaling_dt, sc.time.safety_factor)
     dt = sc.time.safety_factor * sd.stable_time_step(system).dt_stable
-    tet = sd._shared_row_sums(system, sd._tet_row_sums(system.geometry, system.lam, system.mu))
+    tet = sd._shared_row_sums(system, sd._tet_row_sums(system))
     rows = (tet + sd._bond_row_sums(system)[None, :]).max(axis=0)
     crow = sd._contact_rows(system)
     on = crow > 0
@@ -150,7 +150,7 @@ def _graded_box():
 def test_mass_goes_only_to_the_nodes_that_hold_the_step_below_the_target():
     system = particles(_graded_box(), alpha=10.0)
     m0 = system.mass.copy()
-    tet = sd._shared_row_sums(system, sd._tet_row_sums(system.geometry, system.lam, system.mu))
+    tet = sd._shared_row_sums(system, sd._tet_row_sums(system))
     rows = (tet + sd._bond_row_sums(system)[None, :]).max(axis=0)
     own_limit = 2.0 * np.sqrt(m0 / rows)  # each node's own Gershgorin step
     sf = 0.9

@@ -248,6 +248,9 @@ def _refuse_unsupported(scenario) -> None:
     if getattr(scenario, "contact", None) is not None:
         raise InputError("[contact] (general contact) does not run on several ranks yet",
                          "run it on one process, or remove [contact]")
+    if getattr(scenario, "bodies", ()):
+        raise InputError("[[bodies]] (tets with their own material) do not run on several ranks yet",
+                         "run it on one process, or remove [[bodies]]")
 
 
 class RankRun:

@@ -41,6 +41,7 @@ from typing import Iterable
 
 from gdem_fracture.errors import InputError, as_gdem_error
 from gdem_fracture.scene import (
+    BodySpec,
     BondRegion,
     BondSpec,
     ContactSpec,
@@ -73,8 +74,9 @@ from gdem_fracture.scenario.overrides import apply_overrides
 UNITS_DOC = "docs/units.md"
 _REQUIRED = object()
 
-SECTIONS = ("scenario", "mesh", "material", "model", "bond", "failure", "contact", "loads", "initial", "time",
-            "output", "reference")
+SECTIONS = ("scenario", "mesh", "material", "bodies", "model", "bond", "failure", "contact", "loads", "initial",
+            "time", "output", "reference")
+BODY_KEYS = ("name", "tets") + ("density", "young_modulus", "poisson_ratio")
 CONTACT_KEYS = ("penalty", "friction", "skin")
 FAILURE_KEYS = ("criterion", "contact", "contact_stiffness")
 RANDOM_FIELD_KEYS = {"normal": ("mean", "std"), "uniform": ("low", "high"), "weibull": ("scale", "shape")}
@@ -985,6 +987,38 @@ def _parse_initial_entry(raw, index: int):
     return InitialRigidMotion(angular_velocity=omega, velocity=velocity, center=center, nodes=nodes, name=name)
 
 
+def _parse_bodies(doc: dict) -> tuple:
+    """[[bodies]]: tets with their own material (gdem_fracture.materials): a name, a tets selector and
+    the [material] keys, checked as [material]'s are."""
+    if "bodies" not in doc:
+        return ()
+    raw = doc["bodies"]
+    if not isinstance(raw, list):
+        raise InputError(f"bodies must be an array of tables, got {show(raw)} ({type_name(raw)})",
+                         "write each body as a [[bodies]] section (double brackets)")
+    out, names = [], set()
+    for i, item in enumerate(raw):
+        n = Node(item, f"bodies.{i}")
+        n.check_keys(BODY_KEYS, "body")
+        name = n.string("name", example='"ball"')
+        if name in names or name == "material":
+            raise InputError(f"two bodies are named '{name}'" if name in names else
+                             "a body cannot be named 'material' (the name of the [material] part)",
+                             "give every body its own name")
+        names.add(name)
+        if not n.has("tets"):
+            raise InputError(f"body '{name}' has no tets selector", 'add tets = { group = "<volume group>" } '
+                             "(or a box: tets whose four nodes it holds)")
+        tets = _parse_selector(n.child("tets"), "tets selector")
+        try:
+            material = _parse_material({"material": {k: v for k, v in n.data.items() if k in MATERIAL_KEYS}})
+        except InputError as exc:
+            raise InputError(exc.problem.replace("[material] ", f"body '{name}' ").replace(
+                "[material]", f"body '{name}'"), exc.fix.replace("[material]", f"[[bodies]] '{name}'")) from None
+        out.append(BodySpec(name=name, tets=tets, material=material))
+    return tuple(out)
+
+
 def _parse_initial(doc: dict) -> tuple:
     """[[initial]]: initial velocities (gdem_fracture.initial), applied at t = 0; they add up."""
     if "initial" not in doc:
@@ -1141,6 +1175,7 @@ def parse_scenario(document: dict, base_dir: Path, source=None) -> Scenario:
     contact = _parse_contact(document, model, material)
     loads = _parse_loads(document, base_dir)
     initial = _parse_initial(document)
+    bodies = _parse_bodies(document)
     time = _parse_time(document)
     output = _parse_output(document)
     reference = _parse_reference(document)
@@ -1148,7 +1183,7 @@ def parse_scenario(document: dict, base_dir: Path, source=None) -> Scenario:
     return Scenario(
         name=name, description=description, mesh=mesh, material=material, model=model, bond=bond,
         loads=loads, time=time, output=output, reference=reference, failure=failure, initial=initial,
-        contact=contact, source=Path(source) if source is not None else None, document=document,
+        contact=contact, bodies=bodies, source=Path(source) if source is not None else None, document=document,
     )
 
 
