@@ -34,7 +34,7 @@ from gdem_fracture.mesh.beams import (_collect_mesh, _expect_nonempty, _finish, 
                                       _REL_TOL, _sort_by, MIN_QUALITY)
 from gdem_fracture.mesh.gmsh_common import fixed_settings
 from gdem_fracture.mesh.gmsh_session import GmshSession
-from gdem_fracture.mesh.quality import radius_ratio
+from gdem_fracture.mesh.quality import shortest_edge_at_nodes, undo_bad_moves
 from gdem_fracture.mesh.tet_mesh import PhysicalGroup, TetMesh
 
 _MODEL = "gdem_plates"
@@ -250,11 +250,7 @@ def _jitter(points: np.ndarray, tets: np.ndarray, fixed: np.ndarray, fraction: f
     whose tets would fall below max(MIN_QUALITY, half their quality) are undone."""
     P0 = np.asarray(points, np.float64)
     n = P0.shape[0]
-    edges = np.concatenate([tets[:, [i, j]] for i, j in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))])
-    le = np.linalg.norm(P0[edges[:, 0]] - P0[edges[:, 1]], axis=1)
-    hmin = np.full(n, np.inf)
-    np.minimum.at(hmin, edges[:, 0], le)
-    np.minimum.at(hmin, edges[:, 1], le)
+    hmin = shortest_edge_at_nodes(P0, tets)
     rng = np.random.default_rng(seed)
     r = np.sqrt(rng.random(n)) * fraction * np.where(np.isfinite(hmin), hmin, 0.0)
     phi = rng.random(n) * 2.0 * math.pi
@@ -263,17 +259,7 @@ def _jitter(points: np.ndarray, tets: np.ndarray, fixed: np.ndarray, fraction: f
     d = np.zeros_like(P0)
     d[:, 0], d[:, 1] = r * np.cos(phi), r * np.sin(phi)
     d[~move] = 0.0
-    sign = np.where(radius_ratio(P0, tets) < 0, -1.0, 1.0)  # gmsh's tets are not yet oriented
-    q0 = sign * radius_ratio(P0, tets)
-    floor = np.maximum(np.minimum(MIN_QUALITY, q0), 0.5 * q0)
-    P = P0 + d
-    for _ in range(_JITTER_ROUNDS):
-        bad = sign * radius_ratio(P, tets) < floor
-        if not bad.any():
-            break
-        undo = np.unique(tets[bad])
-        P[undo] = P0[undo]
-    return P
+    return undo_bad_moves(P0, d, tets, MIN_QUALITY, _JITTER_ROUNDS)
 
 
 __all__ = ["build_notched_plate"]

@@ -56,7 +56,7 @@ from gdem_fracture.mesh.beams import _expect_nonempty, _finish, _generate, _posi
 from gdem_fracture.mesh.checks import FACE_NODES, boundary_faces
 from gdem_fracture.mesh.gmsh_common import fixed_settings, mesh_nodes
 from gdem_fracture.mesh.gmsh_session import GmshSession
-from gdem_fracture.mesh.quality import radius_ratio
+from gdem_fracture.mesh.quality import shortest_edge_at_nodes, undo_bad_moves
 from gdem_fracture.mesh.tet_mesh import PhysicalGroup, TetMesh
 
 _MODEL = "gdem_projectile"
@@ -264,27 +264,13 @@ def _jitter(points: np.ndarray, tets: np.ndarray, allow: np.ndarray, fraction: f
     quality) are undone."""
     P0 = np.asarray(points, np.float64)
     n = P0.shape[0]
-    edges = np.concatenate([tets[:, [i, j]] for i, j in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))])
-    le = np.linalg.norm(P0[edges[:, 0]] - P0[edges[:, 1]], axis=1)
-    hmin = np.full(n, np.inf)
-    np.minimum.at(hmin, edges[:, 0], le)
-    np.minimum.at(hmin, edges[:, 1], le)
+    hmin = shortest_edge_at_nodes(P0, tets)
     rng = np.random.default_rng(seed)
     d = rng.normal(size=(n, 3))
     d /= np.linalg.norm(d, axis=1)[:, None]
     r = np.cbrt(rng.random(n)) * fraction * np.where(np.isfinite(hmin), hmin, 0.0)
     d *= r[:, None] * allow
-    sign = np.where(radius_ratio(P0, tets) < 0, -1.0, 1.0)  # gmsh's tets are not yet oriented
-    q0 = sign * radius_ratio(P0, tets)
-    floor = np.maximum(np.minimum(MIN_QUALITY, q0), 0.5 * q0)
-    P = P0 + d
-    for _ in range(_JITTER_ROUNDS):
-        bad = sign * radius_ratio(P, tets) < floor
-        if not bad.any():
-            break
-        undo = np.unique(tets[bad])
-        P[undo] = P0[undo]
-    return P
+    return undo_bad_moves(P0, d, tets, MIN_QUALITY, _JITTER_ROUNDS)
 
 
 __all__ = ["build_projectile_on_plate"]

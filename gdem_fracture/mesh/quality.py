@@ -34,6 +34,33 @@ def radius_ratio(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     return np.nan_to_num(q, nan=0.0, posinf=0.0, neginf=0.0)
 
 
+def shortest_edge_at_nodes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """(n_points,) the shortest tet edge at each point (inf at a point of no tet)."""
+    n = points.shape[0]
+    edges = np.concatenate([tets[:, [i, j]] for i, j in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))])
+    le = np.linalg.norm(points[edges[:, 0]] - points[edges[:, 1]], axis=1)
+    hmin = np.full(n, np.inf)
+    np.minimum.at(hmin, edges[:, 0], le)
+    np.minimum.at(hmin, edges[:, 1], le)
+    return hmin
+
+
+def undo_bad_moves(P0: np.ndarray, d: np.ndarray, tets: np.ndarray, min_quality: float, rounds: int) -> np.ndarray:
+    """P0 + d (a jitter of the points), with the moves of the nodes of every tet that would fall below
+    max(min_quality, half its quality) undone, up to ``rounds`` times (the mesh generators' jitter)."""
+    sign = np.where(radius_ratio(P0, tets) < 0, -1.0, 1.0)  # gmsh's tets are not yet oriented
+    q0 = sign * radius_ratio(P0, tets)
+    floor = np.maximum(np.minimum(min_quality, q0), 0.5 * q0)
+    P = P0 + d
+    for _ in range(rounds):
+        bad = sign * radius_ratio(P, tets) < floor
+        if not bad.any():
+            break
+        undo = np.unique(tets[bad])
+        P[undo] = P0[undo]
+    return P
+
+
 def edge_lengths(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """Lengths of the 6 edges of every tet, (n_tets, 6) (shared edges repeat)."""
     p = np.asarray(points)[np.asarray(tets)]
