@@ -741,8 +741,9 @@ version), `tests/test_projectile_impact.py`, and this study, `benchmarks/project
 
 Two modelling choices, both `[[bond.regions]]`:
 
-* **The ball stays whole**: its bonds are 10 x stronger and 100 x tougher (a toughened glass ball; the scene
-  has one `[material]`, so it has the glass's E, nu and rho). Its rebound velocity is then a measurement.
+* **The ball stays whole**: its bonds are 10 x stronger and 100 x tougher (a toughened glass ball with the
+  glass's E, nu and rho: `[[bodies]]` could give it another material, not used here). Its rebound velocity is
+  then a measurement.
 * **The contact zone of the plate (|x|, |y| <= {zone_box['max'][0] * 1e3:g} mm, named `{ZONE}`) is as strong
   as the ball.** A coarse tet mesh cannot resolve the Hertzian ring and cone cracks that start under a ball in
   glass; with the zone the cracks start at its edge and run outwards from the plate's bending. Without it, the
@@ -888,8 +889,9 @@ remains: at 20 m/s no two plate fragments that were never bonded touch within {t
   separately).
 * Finer plates: runs on finer plates before the pair history (12k tets, 1.5 mm, 6 mm thick: unstable at 20, 30
   and 50 m/s; 2 mm elements through 6 mm: unstable at 20 and 40 m/s) are not re-run here.
-* One material per scene (no `[[bodies]]`): the ball is glass with stronger bonds, not steel.
-* Friction (`[contact] friction` > 0 is refused), edge-to-edge contact, rate effects, and the Hertzian cone
+* A steel ball (`[[bodies]]`, docs/method.md) and friction (`[contact] friction`, Coulomb) exist in the engine
+  but are not run here: the scene is a glass ball, frictionless.
+* Edge-to-edge contact, rate effects, and the Hertzian cone
   cracks under the ball (left out by the reinforced zone). The plate's supports: the edges are free (a held rim
   would need the reaction impulse integrated step by step).
 * Mesh convergence and seeds: one mesh (seed {fd['mesh']['seed']}) per scene; the runs are chaotic (before the
