@@ -399,3 +399,41 @@ def test_resume_mid_collision_is_bitwise(tmp_path, friction):
     for key in ("max_penetration_m", "max_onset_depth_m", "energy_lost_J", "friction_dissipated_J"):
         assert again["general_contact"][key] == full.summary["general_contact"][key], key
     assert (full.summary["general_contact"]["friction_dissipated_J"] > 0.0) == (friction > 0.0)
+
+
+def test_a_steel_ball_with_friction():
+    """The coarse scene with a steel ball ([[bodies]]: 7850 kg/m^3, 210 GPa, 0.29; its bonds as strong
+    as before) and Coulomb friction mu = 0.3: the ball's mass is steel's, the ledger closes with
+    friction's share in it, the momentum stays the ball's initial one (seen over 40 us: residual
+    8.5e-4 of KE0 = 3.06 J, friction 2.7e-3 of it, penetration 0.45 % of the tet size, 326 bonds
+    deleted, 5.1 s)."""
+    import dataclasses
+
+    steel = gf.Material(density=7850.0, young_modulus=210.0e9, poisson_ratio=0.29)
+    n = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        sim = gf.Simulation.from_toml(COARSE, ["output.plots=false", "output.field_interval=0", "time.end=4e-5"])
+        sim = sim.replace(bodies=(gf.Body("ball", tets=gf.Group("projectile"), material=steel),),
+                          contact=dataclasses.replace(sim.scene.contact, friction=0.3))
+        res = sim.run(progress=False)
+    finally:
+        numba.set_num_threads(n)
+    s = res.summary
+    assert s["status"] == "finished" and not s["fused_step"]
+    ball = {b["name"]: b for b in s["bodies"]}["ball"]
+    system = sim.build().system
+    proj = system.mesh.groups["projectile"].entities
+    assert ball["tets"] == proj.size
+    T = system.n_tets
+    m_ball = system.mass[(np.arange(4)[:, None] * T + proj[None, :]).ravel()].sum()
+    assert m_ball == pytest.approx(7850.0 * system.geometry.volume[proj].sum(), rel=1e-12)
+    ke0 = s["initial_kinetic_J"]
+    assert ke0 == pytest.approx(0.5 * m_ball * 20.0 ** 2, rel=1e-12)
+    assert _residual(res) < 0.01, _residual(res)
+    gc = s["general_contact"]
+    assert gc["friction"] == 0.3 and gc["friction_dissipated_J"] > 0.0
+    assert gc["max_penetration_rel"] < 0.02
+    p = res.series["momentum"]
+    assert np.abs(p - p[0]).max() < 1e-9 * abs(p[0, 2])
+    assert s["n_bonds_deleted"] > 0
