@@ -228,9 +228,6 @@ class Simulation:
 
         contact = _check_contact(contact, material)
         bodies = _check_bodies(bodies)
-        if contact is not None and model.kind == "adaptive":
-            raise InputError("contact does not apply to Model(kind=\"adaptive\") yet (its inserted faces have their "
-                             "own contact)", "pass contact=None, or use kind \"continuum\" or \"particles\"")
         bond = bond or Bond()
         if model.kind == "continuum":
             bond_spec, failure = BondSpec(), FailureSpec()

@@ -4,7 +4,10 @@ Opt-in (a scene without ``contact`` has none). The free surface is
 
 * continuum: the mesh's boundary triangles (shared nodes);
 * particles: every tet face without a bond: each tet's own boundary faces and the faces of
-  unbonded and deleted bonds (rebuilt when bonds are deleted: :meth:`GeneralContact.surface_changed`).
+  unbonded and deleted bonds (rebuilt when bonds are deleted: :meth:`GeneralContact.surface_changed`);
+* adaptive: the mesh's boundary faces and both sides of every inserted face, on the current nodes
+  (rebuilt when faces are inserted; where vertices split, a pair of the split node is shared by its
+  copies: :meth:`GeneralContact.nodes_split`).
 
 A surface node that is behind a surface triangle of another tet (gap g < 0, |g| <= ``skin``), inside
 the triangle's projection, with its normal opposed to the triangle's, is paired with it. The pair
@@ -32,8 +35,8 @@ last build (Verlet-list style); the narrow phase runs every step (``kernels.cont
 Coulomb friction (``friction`` = mu > 0): each pair also carries a tangential spring as stiff as its
 normal one, cut back to mu |f_n| when it slides (``kernels.contact.contact_forces``); its energy is
 recoverable and the slip's work beyond it is ``friction_dissipated_J`` (in the ledger's ``contact``
-row with the pairs' potential and the energy lost). Edge-to-edge contact and the adaptive mode are
-not handled (docs/method.md).
+row with the pairs' potential and the energy lost). Edge-to-edge contact is not handled
+(docs/method.md).
 """
 from __future__ import annotations
 
@@ -98,9 +101,6 @@ class GeneralContact:
     """The general-contact stage of one system (attached as ``system.general_contact``)."""
 
     def __init__(self, system, spec: ContactSpec):
-        if system.kind not in ("continuum", "particles"):
-            raise InputError(f"[contact] does not apply to [model] kind = \"{system.kind}\" yet",
-                             "remove the [contact] section, or use kind = \"continuum\" or \"particles\"")
         self.system = system
         self.kind = system.kind
         self.h = tet_size(system.mesh)
@@ -117,6 +117,10 @@ class GeneralContact:
         self.lost = 0.0  # potential dropped at pair switches and ends so far (J)
         self.max_onset_depth = 0.0  # the deepest a pair began at (m)
         self._ref = np.ascontiguousarray(system.reference, dtype=np.float64)
+        if self.kind == "adaptive":  # the mesh's boundary faces (the cracked ones are added as they come)
+            _, bt, bl = boundary_faces(system.mesh.tets)
+            self._boundary = (bl.astype(np.int64), bt.astype(np.int64))
+        self.pairs_dropped = 0
         self.surface_changed()
 
     # ------------------------------------------------------------------ the free surface
@@ -129,6 +133,17 @@ class GeneralContact:
             faces, tet, _ = boundary_faces(mesh.tets)
             faces = faces.astype(np.int64)
             key = np.arange(faces.shape[0], dtype=np.int64)
+        elif self.kind == "adaptive":  # the boundary faces and both sides of every cracked face, now
+            T = s.n_tets
+            free = np.zeros((4, T), dtype=bool)
+            free[self._boundary] = True
+            cracked = np.nonzero(s.cracked)[0]
+            if cracked.size:
+                c = s.topology.corners[cracked]  # (k, 2, 3) corners a*T + t of each side
+                free[(6 - (c // T).sum(axis=2)).ravel(), (c[:, :, 0] % T).ravel()] = True  # face a: opposite corner a
+            fa, tet = np.nonzero(free)
+            faces = np.ascontiguousarray(s.node_of[FACE_NODES[fa] * T + tet[:, None]], dtype=np.int64)
+            key = fa.astype(np.int64) * T + tet
         else:
             T = s.n_tets
             fa, tet = np.nonzero(s.assembly.face_table.coef == 0.0)
@@ -138,11 +153,16 @@ class GeneralContact:
         c = np.cross(p[:, :, 1] - p[:, :, 0], p[:, :, 2] - p[:, :, 0], axis=0)
         return faces, tet.astype(np.int64), 0.5 * np.linalg.norm(c, axis=0), key
 
-    def surface_changed(self):
-        """Rebuild the free surface (bonds deleted, a checkpoint restored) and force a new pair list;
-        the pairs in place go on (their nodes and faces stay on the surface as it grows)."""
+    def surface_changed(self, pairs=None):
+        """Rebuild the free surface (bonds deleted, a checkpoint restored, faces inserted) and force
+        a new pair list; the pairs in place go on (their nodes and faces stay on the surface as it
+        grows), or ``pairs`` (a :meth:`pair_state`) instead."""
         s = self.system
-        pairs = self.pair_state() if hasattr(self, "faces") else None
+        if pairs is None:
+            pairs = self.pair_state() if hasattr(self, "faces") else None
+        if self.kind == "adaptive":  # nodes split: the reference grows
+            self._ref = np.ascontiguousarray(s.reference, dtype=np.float64)
+            self._n_cracked = s.n_bonds  # the faces carrying the law: they change when faces are inserted
         faces, tet, area, key = self._free_faces()
         self.faces = np.ascontiguousarray(faces)
         self.face_key = key
@@ -185,18 +205,21 @@ class GeneralContact:
         j = np.searchsorted(self.face_key, fkey)
         ok = (i < self.snodes.size) & (j < self.face_key.size)
         ok[ok] = (self.snodes[i[ok]] == node[ok]) & (self.face_key[j[ok]] == fkey[ok])
-        if not ok.all():
-            raise RuntimeError(f"{int((~ok).sum())} contact pairs name a node or face no longer on the free surface")
+        if not ok.all():  # (not seen: a split keeps every copy of a surface vertex on the surface)
+            if self.kind != "adaptive":
+                raise RuntimeError(f"{int((~ok).sum())} contact pairs name a node or face no longer on the surface")
+            self.pairs_dropped += int((~ok).sum())
+        i, j = i[ok], j[ok]
         face, onset, k = self._pairs[0]
         face[:] = -1
         onset[:] = 0.0
         k[:] = 0.0
-        face[i], onset[i], k[i] = j, data["onset"], data["stiffness"]
+        face[i], onset[i], k[i] = j, np.asarray(data["onset"])[ok], np.asarray(data["stiffness"])[ok]
         if self.friction > 0.0 and "tangential_force" in data:
             ft, bary = self._slip[0]
             ft[:] = 0.0
             bary[:] = 0.0
-            ft[:, i], bary[:, i] = data["tangential_force"], data["face_point"]
+            ft[:, i], bary[:, i] = np.asarray(data["tangential_force"])[:, ok], np.asarray(data["face_point"])[:, ok]
             self.friction_dissipated = float(np.asarray(data["friction_dissipated"]).ravel()[0])
         self.lost = float(np.asarray(data["lost"]).ravel()[0])
         self.max_penetration = float(np.asarray(data["max_penetration"]).ravel()[0])
@@ -204,7 +227,8 @@ class GeneralContact:
 
     def row_sums(self) -> np.ndarray:
         """(N,) Gershgorin rows of the contact: 4 k_c A_node per node that is or may become a surface
-        node (particles: every node, A_node from all three of its tet's faces through it). A node's own
+        node (particles: every node, A_node from all three of its tet's faces through it; adaptive: every
+        node, A_node from every face of every tet at its vertex, as any of them may crack). A node's own
         pair gives 2 k_c A_node (k_c A_node on it, the same again to the triangle's nodes); as a node of
         the triangles the other body's nodes penetrate (contact is two-way) it gets as much again."""
         s = self.system
@@ -214,12 +238,13 @@ class GeneralContact:
             return rows
         T = s.n_tets
         p = self._ref
-        for fa in range(4):  # every face of every tet, a third of its area to each of its nodes
-            idx = FACE_NODES[fa][:, None] * T + np.arange(T)[None, :]  # (3, T)
+        node = (lambda corners: corners) if self.kind == "particles" else (lambda corners: s.node_of[corners])
+        for fa in range(4):  # every face of every tet, a third of its area to each of its nodes (adaptive:
+            idx = node(FACE_NODES[fa][:, None] * T + np.arange(T)[None, :])  # every face may crack) (3, T)
             c = np.cross(p[:, idx[1]] - p[:, idx[0]], p[:, idx[2]] - p[:, idx[0]], axis=0)
             a3 = np.linalg.norm(c, axis=0) / 6.0
             for j in range(3):
-                rows[idx[j]] += 4.0 * self.penalty * a3
+                np.add.at(rows, idx[j], 4.0 * self.penalty * a3)
         return rows
 
     # ------------------------------------------------------------------ the stage
@@ -229,9 +254,63 @@ class GeneralContact:
         self._u_build = np.ascontiguousarray(u[:, self.snodes])
         self.n_builds += 1
 
+    def nodes_split(self, u, f_before, parent) -> np.ndarray:
+        """After the adaptive system split vertices (new node n_old + i copies node ``parent[i]``;
+        u already on the new nodes): a pair of a split node is shared by its copies, on the same
+        face from the same onset, each with the pair's stiffness times its share of the copies' areas
+        (their forces and energies add up to the pair's); any change of the pairs' energy is counted
+        as lost. Returns what f must gain so that it holds this step's contact forces on the new
+        surface instead of ``f_before`` (those on the old surface, (3, N_old))."""
+        held = self.energy
+        parent = np.asarray(parent, dtype=np.int64)
+        n_old = f_before.shape[1]
+        pairs = self.pair_state()
+        per_pair = [k for k, v in pairs.items() if k not in ("lost", "max_penetration", "max_onset_depth",
+                                                             "friction_dissipated")]
+        node = pairs["node"]
+        copies_of = {int(p): [int(p)] for p in np.unique(parent)}
+        for i, p in enumerate(parent):
+            copies_of[int(p)].append(n_old + i)
+        rows, share_of = [], []
+        for j, n in enumerate(node):
+            for c in copies_of.get(int(n), [int(n)]):
+                rows.append(j)
+                share_of.append(c)
+        rows = np.asarray(rows, dtype=np.int64)
+        new = dict(pairs)
+        for k in per_pair:
+            new[k] = pairs[k][..., rows]
+        new["node"] = np.asarray(share_of, dtype=np.int64)
+        order = np.argsort(new["node"], kind="stable")
+        for k in per_pair:
+            new[k] = new[k][..., order]
+        self.surface_changed(pairs=new)
+        # each copy's share of its pair's stiffness (and friction force): its area over the copies'
+        face, onset, k = self._pairs[0]
+        on = np.nonzero(face >= 0)[0]
+        if on.size:
+            nodes = self.snodes[on]
+            root = np.where(nodes >= n_old, parent[np.maximum(nodes - n_old, 0)], nodes)
+            split_root = np.isin(root, parent)
+            if split_root.any():
+                a = self.node_area[on]
+                total = np.bincount(np.searchsorted(np.unique(root), root), weights=a)
+                share = a / total[np.searchsorted(np.unique(root), root)]
+                share = np.where(split_root, share, 1.0)
+                k[on] *= share
+                if self.friction > 0.0:
+                    self._slip[0][0][:, on] *= share[None, :]
+        f_new = np.zeros((3, u.shape[1]))
+        self.energy = self.peek(u, f_new) if self.snodes.size else 0.0
+        self.lost += held - self.energy
+        f_new[:, :n_old] -= f_before
+        return f_new
+
     def forces(self, u, f) -> float:
         """The contact forces at displacement u added into f, the pairs' history moved on; returns
         the ledger's contact energy (J): the pairs' potential plus the energy lost so far."""
+        if self.kind == "adaptive" and self.system.n_bonds != self._n_cracked:
+            self.surface_changed()  # faces were inserted (and vertices split) since the last step
         if self.snodes.size == 0:
             return self.lost + self.friction_dissipated
         e, n, deepest, lost, dissipated = self._evaluate(u, f, self._pairs[1], self._slip[1])
@@ -278,7 +357,7 @@ class GeneralContact:
                 "penalty_multiple_of_E_per_h": self.penalty * self.h / self.system.material.young_modulus,
                 "skin_m": self.skin, "tet_size_m": self.h, "friction": self.friction,
                 "surface_nodes": int(self.snodes.size), "surface_faces": int(self.faces.shape[0]),
-                "pair_list_builds": self.n_builds, "active_pairs_last": int(self.active),
+                "pair_list_builds": self.n_builds, "active_pairs_last": int(self.active), "pairs_dropped": self.pairs_dropped,
                 "max_penetration_m": self.max_penetration, "max_penetration_rel": self.max_penetration / self.h,
                 "max_onset_depth_m": self.max_onset_depth, "energy_lost_J": self.lost,
                 "friction_dissipated_J": self.friction_dissipated}

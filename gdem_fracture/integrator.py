@@ -279,7 +279,14 @@ class ExplicitIntegrator:
     def delete_failed_bonds(self):
         rows = self.system.fail_bonds(self.state.u, self.state.time)
         if self.system.n_nodes != self.state.u.shape[1]:  # an adaptive system split nodes
+            contact_before = None
+            if self._contact is not None:  # this step's contact forces, on the surface before the split
+                parent = self.system.new_parent.copy()
+                contact_before = np.zeros_like(self.state.f)
+                self._contact.peek(self.state.u, contact_before)
             self.sync_nodes(resync_forces=True)
+            if contact_before is not None:  # ... replaced by those on the new surface
+                self.state.f += self._contact.nodes_split(self.state.u, contact_before, parent)
         inserted = getattr(self.system, "insertion_energy", 0.0) - self.ledger.inserted
         if inserted:  # the new faces' energy at insertion: a source, held by the faces until the next evaluation
             self.ledger.inserted += inserted

@@ -7,6 +7,8 @@ continuum and the particle modes. Without [contact] they pass through each other
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -15,6 +17,7 @@ from gdem_fracture.errors import InputError
 from gdem_fracture.kernels import contact as kc
 from gdem_fracture.mesh.box import structured_box
 
+ROOT = Path(__file__).resolve().parents[1]
 A, N, GAP, OFFSET = 0.03, 3, 1.0e-4, (0.0031, 0.0022)
 ALU = gf.Material(density=2789.0, young_modulus=72.8e9, poisson_ratio=0.0)
 BOND = gf.Bond("linear_elastic", {"stiffness": {"multiple_of_E": 100.0, "per_length": 0.01}})
@@ -314,7 +317,7 @@ def test_bad_contact_section_is_one_line(section, expect):
     assert expect in err.value.one_line(), err.value.one_line()
 
 
-def test_contact_section_reads_and_adaptive_is_refused():
+def test_contact_section_reads_also_in_adaptive_mode():
     import tomllib
 
     from gdem_fracture.error_catalogue import DEFAULT_SCENARIO
@@ -328,7 +331,76 @@ def test_contact_section_reads_and_adaptive_is_refused():
     assert parse_scenario(doc, DEFAULT_SCENARIO.parent).contact == gf.Contact()
     adaptive = DEFAULT_SCENARIO.parent / "petersson_beam_adaptive_coarse.toml"
     doc = tomllib.loads(adaptive.read_text())
-    doc["contact"] = {}
-    with pytest.raises(InputError) as err:
-        parse_scenario(doc, adaptive.parent)
-    assert "[contact] does not apply to [model] kind = \"adaptive\"" in err.value.one_line()
+    doc["contact"] = {"friction": 0.2}
+    sc = parse_scenario(doc, adaptive.parent)
+    assert sc.model.kind == "adaptive" and sc.contact.friction == 0.2
+
+
+# ----------------------------------------------------------------------------- adaptive mode
+# strong enough not to crack at 2 m/s (the wave's stress is about rho c v = 28 MPa), soft enough in
+# contact (penalty ~ E / h) that the faces leave the tets' step alone
+CAMACHO = gf.Bond("camacho_ortiz", {"sigma_c": 8.0e7, "G_c": 1.0e5, "penalty": 7.0e12})
+
+
+def test_adaptive_blocks_collide_as_the_continuum_ones_when_nothing_cracks():
+    """Faces that do not crack: the adaptive run is the continuum's at the same step (shared nodes)
+    and its general contact has the same pairs: the series agree to round-off."""
+    sim = gf.Simulation(
+        mesh=two_blocks(), material=ALU, model=gf.Model(kind="adaptive"), bond=CAMACHO,
+        time=gf.Time(end=6.0e-5, output_interval=2.0e-6), contact=gf.Contact(),
+        initial=[gf.InitialVelocity((0.0, 0.0, 2.0), nodes=LOWER), gf.InitialVelocity((0.0, 0.0, -2.0), nodes=UPPER)])
+    sim.recorders = [LowerMomentum()]
+    res = sim.run(progress=False)
+    assert res.summary["adaptive"]["inserted_faces"] == 0
+    cont = collide("continuum", v_lower=2.0, v_upper=-2.0, end=6.0e-5, dt=res.summary["dt"])
+    assert cont.series["contact"].max() > 0.1 * cont.series["kinetic"][0]  # they did collide
+    for key in ("kinetic", "tet_strain", "contact", "lower_momentum"):
+        a, b = cont.series[key], res.series[key]
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max(), key
+    assert res.summary["general_contact"]["max_penetration_m"] == pytest.approx(
+        cont.summary["general_contact"]["max_penetration_m"], rel=1e-9)
+
+
+def test_adaptive_blocks_crack_and_their_fragments_keep_apart():
+    """Weak faces (sigma_c 20 MPa): the collision breaks the blocks into pieces, vertices split, and
+    the new surfaces join general contact; a pair of a split node is shared by its copies: the
+    ledger closes, momentum is conserved (seen at 20 m/s: 507 faces inserted, 1071 splits, residual
+    5.4e-3 of KE0, 0.018 J lost by the contact of 30 J; with the pairs of split nodes ended instead
+    of shared, 10 J were lost; with the pairs left on one copy, the residual was 1.6e-2)."""
+    weak = gf.Bond("camacho_ortiz", {"sigma_c": 2.0e7, "G_c": 20.0, "penalty": 1.0e15})
+    sim = gf.Simulation(
+        mesh=two_blocks(), material=ALU, model=gf.Model(kind="adaptive"), bond=weak,
+        time=gf.Time(end=4.0e-5, output_interval=2.0e-6), contact=gf.Contact(),
+        initial=[gf.InitialVelocity((0.0, 0.0, 20.0), nodes=LOWER), gf.InitialVelocity((0.0, 0.0, -20.0), nodes=UPPER)])
+    res = sim.run(progress=False)
+    s, series = res.summary, res.series
+    assert s["status"] == "finished"
+    ad, gc = s["adaptive"], s["general_contact"]
+    assert ad["inserted_faces"] > 10 and ad["node_splits"] > 0, ad
+    assert gc["surface_faces"] > 2 * 108  # the blocks' outer faces (2 x 6 x 9 x 2) and the cracks' sides
+    ke0 = series["kinetic"][0]
+    assert np.abs(series["balance_residual"]).max() < 0.01 * ke0
+    assert np.abs(series["momentum"]).max() < 1e-9 * 2789.0 * A ** 3 * 20.0
+    assert gc["energy_lost_J"] < 0.005 * ke0 and gc["pairs_dropped"] == 0
+
+
+
+
+def test_adaptive_run_with_contact_resumes_bitwise(tmp_path):
+    """The coarse adaptive Petersson beam with [contact] (friction 0.2): stopped after its first
+    faces were inserted and their vertices split (9.3 ms), resumed: the free surface is rebuilt on
+    the restored topology and the run goes on bit for bit."""
+    from gdem_fracture.run import run_scenario
+
+    scenario = ROOT / "scenarios" / "petersson_beam_adaptive_coarse.toml"
+    sets = ["contact.friction=0.2", "time.end=0.0099", "output.plots=false", "output.field_interval=0"]
+    full = gf.Simulation.from_toml(scenario, sets).run(progress=False, out=tmp_path / "full")
+    cut = gf.Simulation.from_toml(scenario, sets).run(progress=False, out=tmp_path / "cut", stop_after_outputs=192)
+    assert cut.summary["status"] == "stopped" and cut.summary["adaptive"]["node_splits"] > 0
+    again = run_scenario(resume=tmp_path / "cut", progress=False, log=lambda *a: None)
+    assert again["status"] == "finished" and again["general_contact"]["surface_faces"] > 0
+    res = gf.Results.open(tmp_path / "cut")
+    for key in ("kinetic", "tet_strain", "bond", "contact", "balance_residual"):
+        np.testing.assert_array_equal(full.series[key], res.series[key], err_msg=key)
+    np.testing.assert_array_equal(full.series["reactions"], res.series["reactions"])
+    assert again["general_contact"]["surface_faces"] == full.summary["general_contact"]["surface_faces"]

@@ -784,9 +784,6 @@ def _parse_contact(doc: dict, model: ModelSpec, material: MaterialSpec) -> Conta
         return None
     n = Node(doc["contact"], "contact")
     n.check_keys(CONTACT_KEYS)
-    if model.kind == "adaptive":
-        raise InputError("[contact] does not apply to [model] kind = \"adaptive\" yet (its inserted faces have "
-                         "their own contact)", 'remove the [contact] section, or use kind = "continuum" or "particles"')
     penalty = None
     if n.has("penalty"):
         penalty = _bond_value(n, "penalty", "N/m^3", material.young_modulus)
