@@ -17,7 +17,7 @@ cache; compile cost excluded), each into ``WORK/NAME`` (``--work``, default /tmp
   block named ``contact_zone``), to see what the zone is for;
 * ``*_rec`` (``full_rec``, ..., ``coarse40_nozone_rec``): the six again with two recorders
   (:class:`ContactWork`: the contact impulse on the ball and the general contact's own work, every
-  force evaluation; :class:`Fragments`: the fragments and contact pairs of
+  force evaluation; ``analysis.fragments.FragmentRecorder``: the fragments and contact pairs of
   ``gdem_fracture.analysis.fragments.fragment_state`` every 5th force evaluation, as the test's
   recorder). The recorders change nothing in the run (checked: the ledger series equal the plain
   run's bit for bit) but slow it down, so the wall times are the plain runs'.
@@ -58,14 +58,14 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import gdem_fracture as gf  # noqa: E402
-from gdem_fracture.analysis.fragments import fragment_state, state_from_run  # noqa: E402
+from gdem_fracture.analysis.fragments import FRAGMENT_COLUMNS, FragmentRecorder, state_from_run  # noqa: E402
 from error_vs_time import doc_args as _doc_args, git_version, load_average, machine  # noqa: E402
 
 DOC = ROOT / "docs" / "projectile-impact.md"
 FULL, COARSE = "projectile_impact.toml", "projectile_impact_coarse.toml"
 FAST = "[0.0, 0.0, -40.0]"
 ZONE = "contact_zone"
-#: the Fragments recorder reads the state at every EVERY-th force evaluation
+#: the FragmentRecorder reads the state at every EVERY-th force evaluation
 EVERY = 5
 #: displacement scale of the figures
 SCALE = 5.0
@@ -147,57 +147,6 @@ class ContactWork(gf.SeriesRecorder):
         return np.concatenate([p, impulse, [self.calls, self.work, self.e, self.e0]])
 
 
-FRAGMENT_COLUMNS = ("plate_fragments", "projectile_fragments", "contact_pairs", "projectile_plate_pairs",
-                    "fragment_pairs", "fragment_pairs_bonded", "colliding_fragment_pairs", "fragment_face_contacts",
-                    "contact_nodes_mismatch", "projectile_penetration_m", "plate_penetration_m")
-
-
-class Fragments(gf.SeriesRecorder):
-    """(len(FRAGMENT_COLUMNS),) per output step: the largest value of each column of
-    ``fragment_state`` over every ``every``-th force evaluation since the last output step and the
-    output step itself (tests/test_projectile_impact.py's recorder)."""
-    name, units = "fragments", "1"
-
-    def __init__(self, every: int = EVERY):
-        self.every = every
-
-    def prepare(self, system):
-        self.system = system
-        self.plate = system.mesh.groups["plate"].entities
-        self.proj = system.mesh.groups["projectile"].entities
-        self.row = np.zeros(len(FRAGMENT_COLUMNS))
-        self.calls = 0
-        gc = system.general_contact
-        original = gc.forces
-
-        def forces(u, f):
-            e = original(u, f)
-            if self.calls % self.every == 0:
-                self.row = np.maximum(self.row, self.measure(u))
-            self.calls += 1
-            return e
-
-        gc.forces = forces
-        return (len(FRAGMENT_COLUMNS),)
-
-    def labels(self):
-        return list(FRAGMENT_COLUMNS)
-
-    def measure(self, u):
-        s = fragment_state(self.system, u, self.plate, self.proj, min_tets=2)
-        cp = s["pairs"]
-        in_proj = np.isin(cp["node_tet"], self.proj) | np.isin(cp["face_tet"], self.proj)
-        s["projectile_penetration_m"] = float(-cp["gap"][in_proj].min()) if in_proj.any() else 0.0
-        s["plate_penetration_m"] = float(-cp["gap"][~in_proj].min()) if (~in_proj).any() else 0.0
-        s["contact_nodes_mismatch"] = float(cp["nodes"] != cp["kernel_nodes"])
-        return np.array([float(s[k]) for k in FRAGMENT_COLUMNS])
-
-    def sample(self, integ):
-        row = np.maximum(self.row, self.measure(integ.state.u))
-        self.row = np.zeros(len(FRAGMENT_COLUMNS))
-        return row
-
-
 # ============================================================================ running
 def scenario_path(case: Case, work: Path) -> Path:
     """The scenario file of a case: scenarios/..., or for ``no_zone`` a copy without the contact
@@ -247,7 +196,7 @@ def run_case(case: Case, work: Path) -> None:
     folder = work / case.name
     sim = gf.Simulation.from_toml(scenario_path(case, work), list(case.sets))
     if case.recorders:
-        sim.recorders = [ContactWork(), Fragments(EVERY)]
+        sim.recorders = [ContactWork(), FragmentRecorder(EVERY)]
     with open(work / f"{case.name}.log", "w") as logf:
         def log(*parts):
             line = " ".join(str(p) for p in parts)
@@ -347,7 +296,8 @@ def measure(case: Case, work: Path, with_snapshots: bool = True) -> dict:
                                                                "bond", "dissipated", "tet_strain"))
         same = same and rres.summary["general_contact"] == gc
         cw, fr, t = rs["contact_work"], rs["fragments"], rs["time"]
-        col = {k: fr[:, i] for i, k in enumerate(FRAGMENT_COLUMNS)}
+        labels = list(rres.names.get("fragments", FRAGMENT_COLUMNS))  # the run's own columns (results.h5)
+        col = {k: fr[:, i] for i, k in enumerate(labels)}
         pb, imp = cw[:, :3], cw[:, 3:6]
         mismatch = np.abs(cw[:, 7] + cw[:, 8] - cw[:, 9]) / ke0
         pp = col["projectile_plate_pairs"]
@@ -771,7 +721,7 @@ same scene as `gdem run`): {'; '.join(f"{r['label']}: `{r['command']}`" for r in
   {fd['time']['output_interval'] * 1e6:g} us), the field snapshots (every {fd['output']['field_interval'] * 1e6:g}
   us, {full['n_snaps']} of them) through `analysis.fragments.state_from_run` with each snapshot's index
   (fragments, the ball's velocity, fragments touching, deleted faces in contact at the end), and "every
-  {EVERY}th step": a second run of each scene with two recorders of this script, `Fragments` (the test's
+  {EVERY}th step": a second run of each scene with two recorders, `FragmentRecorder` (the test's
   recorder: `fragment_state` at every {EVERY}th force evaluation, the largest value of each count between
   output steps) and `ContactWork` (every force evaluation). The recorders
   {"changed nothing: each replay's ledger series and contact summary equal its plain run's bit for bit" if all_same else "CHANGED the runs: a replay's ledger series differ from its plain run's"};

@@ -9,8 +9,8 @@ with two recorders that read the engine's state:
   force evaluation) and sums the contact force on the projectile's nodes: the impulse of contact
   on the projectile by the trapezoidal rule of the velocity-Verlet kicks, dt (F_0/2 + F_1 + ... +
   F_n/2), against the projectile's momentum change;
-* ``Fragments`` counts, at every output step, the fragments (connected components of the tets
-  over the bonds in place) and the penetrating contact pairs (``projectile.fragment_state``:
+* ``FragmentRecorder`` (gdem_fracture.analysis.fragments) counts, at every output step, the fragments (connected components of the tets
+  over the bonds in place) and the penetrating contact pairs (``fragments.fragment_state``:
   the narrow-phase tests of the contact kernel on the engine's own broad-phase candidates),
   among them the pairs between two plate tets of different fragments (fragments colliding).
 """
@@ -25,7 +25,7 @@ import pytest
 import gdem_fracture as gf
 from gdem_fracture.errors import InputError
 from gdem_fracture.mesh import MESH_BUILDERS, check_mesh
-from gdem_fracture.analysis.fragments import fragment_labels, fragment_state, state_from_run
+from gdem_fracture.analysis.fragments import FRAGMENT_COLUMNS, FragmentRecorder, fragment_labels, state_from_run
 from gdem_fracture.mesh.projectile import build_projectile_on_plate
 from gdem_fracture.scenario.loader import load_scenario
 
@@ -194,58 +194,6 @@ class ProjectileImpulse(gf.SeriesRecorder):
         return np.concatenate([p, impulse, [self.calls]])
 
 
-FRAGMENT_COLUMNS = ("fragments", "plate_fragments", "projectile_fragments", "contact_pairs",
-                    "projectile_plate_pairs", "plate_plate_pairs", "fragment_pairs", "fragment_pairs_bonded",
-                    "colliding_fragment_pairs", "fragment_face_contacts", "contact_nodes_mismatch",
-                    "plate_fragments_min_tets", "projectile_penetration_m")
-
-
-class Fragments(gf.SeriesRecorder):
-    """(len(FRAGMENT_COLUMNS),) per output step: the largest value of each column over the force
-    evaluations since the last output step (``every`` > 0: every ``every``-th evaluation, through
-    the general contact's ``forces`` as ProjectileImpulse; 0: at the output steps only)."""
-    name, units = "fragments", "1"
-
-    def __init__(self, every: int = 1):
-        self.every = every
-
-    def prepare(self, system):
-        self.system = system
-        self.plate = system.mesh.groups["plate"].entities
-        self.proj = system.mesh.groups["projectile"].entities
-        self.row = np.zeros(len(FRAGMENT_COLUMNS))
-        self.calls = 0
-        if self.every:
-            gc = system.general_contact
-            original = gc.forces
-
-            def forces(u, f):
-                e = original(u, f)
-                if self.calls % self.every == 0:
-                    self.row = np.maximum(self.row, self.measure(u))
-                self.calls += 1
-                return e
-
-            gc.forces = forces
-        return (len(FRAGMENT_COLUMNS),)
-
-    def labels(self):
-        return list(FRAGMENT_COLUMNS)
-
-    def measure(self, u):
-        s = fragment_state(self.system, u, self.plate, self.proj, min_tets=2)
-        cp = s["pairs"]
-        in_proj = np.isin(cp["node_tet"], self.proj) | np.isin(cp["face_tet"], self.proj)
-        s["projectile_penetration_m"] = float(-cp["gap"][in_proj].min()) if in_proj.any() else 0.0
-        s["contact_nodes_mismatch"] = float(cp["nodes"] != cp["kernel_nodes"])
-        return np.array([float(s[k]) for k in FRAGMENT_COLUMNS])
-
-    def sample(self, integ):
-        row = np.maximum(self.row, self.measure(integ.state.u))
-        self.row = np.zeros(len(FRAGMENT_COLUMNS))
-        return row
-
-
 def _run(tmp_path_factory, name, overrides=(), recorders=()):
     n = numba.get_num_threads()
     numba.set_num_threads(1)
@@ -260,14 +208,14 @@ def _run(tmp_path_factory, name, overrides=(), recorders=()):
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """The coarse scene as it is (20 m/s)."""
-    return _run(tmp_path_factory, "projectile_impact_coarse", recorders=[ProjectileImpulse(), Fragments(every=5)])
+    return _run(tmp_path_factory, "projectile_impact_coarse", recorders=[ProjectileImpulse(), FragmentRecorder(every=5)])
 
 
 @pytest.fixture(scope="module")
 def fast_run(tmp_path_factory):
     """The same scene at 40 m/s: more fragments, some of them collide."""
     return _run(tmp_path_factory, "projectile_impact_coarse_40", ["initial.0.velocity=[0.0, 0.0, -40.0]"],
-                [ProjectileImpulse(), Fragments(every=5)])
+                [ProjectileImpulse(), FragmentRecorder(every=5)])
 
 
 def _col(res, name):

@@ -193,4 +193,69 @@ def state_from_run(system, run_dir, snapshot: int = -1, min_tets: int = 2) -> di
     return out
 
 
-__all__ = ["state_from_run", "contact_pairs", "fragment_labels", "fragment_state"]
+
+FRAGMENT_COLUMNS = ("fragments", "plate_fragments", "projectile_fragments", "contact_pairs", "projectile_plate_pairs",
+                    "plate_plate_pairs", "fragment_pairs", "fragment_pairs_bonded", "colliding_fragment_pairs",
+                    "fragment_face_contacts", "contact_nodes_mismatch", "plate_fragments_min_tets",
+                    "projectile_penetration_m", "plate_penetration_m")
+
+
+def _recorder_base():
+    from gdem_fracture.recording import SeriesRecorder
+
+    return SeriesRecorder
+
+
+class FragmentRecorder(_recorder_base()):
+    """The series ``fragments`` of a projectile scene (groups ``plate`` and ``projectile``): per output
+    step the largest value of each of ``FRAGMENT_COLUMNS`` (:func:`fragment_state`, plus the ball's and
+    the plate's deepest pair penetration and whether the pair reading matches the kernel's count)
+    over the force evaluations since the last output step: every ``every``-th evaluation (through the
+    general contact's ``forces``; the run itself is unchanged), or with ``every`` = 0 only at the
+    output steps."""
+
+    name, units = "fragments", "1"
+
+    def __init__(self, every: int = 1):
+        self.every = every
+
+    def prepare(self, system):
+        self.system = system
+        self.plate = system.mesh.groups["plate"].entities
+        self.proj = system.mesh.groups["projectile"].entities
+        self.row = np.zeros(len(FRAGMENT_COLUMNS))
+        self.calls = 0
+        if self.every:
+            gc = system.general_contact
+            original = gc.forces
+
+            def forces(u, f):
+                e = original(u, f)
+                if self.calls % self.every == 0:
+                    self.row = np.maximum(self.row, self.measure(u))
+                self.calls += 1
+                return e
+
+            gc.forces = forces  # the integrator looks the method up on the object at every evaluation
+        return (len(FRAGMENT_COLUMNS),)
+
+    def labels(self):
+        return list(FRAGMENT_COLUMNS)
+
+    def measure(self, u):
+        s = fragment_state(self.system, u, self.plate, self.proj, min_tets=2)
+        cp = s["pairs"]
+        in_proj = np.isin(cp["node_tet"], self.proj) | np.isin(cp["face_tet"], self.proj)
+        s["projectile_penetration_m"] = float(-cp["gap"][in_proj].min()) if in_proj.any() else 0.0
+        s["plate_penetration_m"] = float(-cp["gap"][~in_proj].min()) if (~in_proj).any() else 0.0
+        s["contact_nodes_mismatch"] = float(cp["nodes"] != cp["kernel_nodes"])
+        return np.array([float(s[k]) for k in FRAGMENT_COLUMNS])
+
+    def sample(self, integ):
+        row = np.maximum(self.row, self.measure(integ.state.u))
+        self.row = np.zeros(len(FRAGMENT_COLUMNS))
+        return row
+
+
+__all__ = ["state_from_run", "contact_pairs", "fragment_labels", "fragment_state", "FragmentRecorder",
+           "FRAGMENT_COLUMNS"]
