@@ -16,7 +16,7 @@ cache; compile cost excluded), each into ``WORK/NAME`` (``--work``, default /tmp
   contact zone (a copy of the scenario in ``WORK/scenarios/`` without its ``[[bond.regions]]``
   block named ``contact_zone``), to see what the zone is for;
 * ``*_rec`` (``full_rec``, ..., ``coarse40_nozone_rec``): the six again with two recorders
-  (:class:`ContactWork`: the contact impulse on the ball and the general contact's own work, every
+  (``analysis.fragments.ContactWorkRecorder``: the contact impulse on the ball and the general contact's own work, every
   force evaluation; ``analysis.fragments.FragmentRecorder``: the fragments and contact pairs of
   ``gdem_fracture.analysis.fragments.fragment_state`` every 5th force evaluation, as the test's
   recorder). The recorders change nothing in the run (checked: the ledger series equal the plain
@@ -58,7 +58,8 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import gdem_fracture as gf  # noqa: E402
-from gdem_fracture.analysis.fragments import FRAGMENT_COLUMNS, FragmentRecorder, state_from_run  # noqa: E402
+from gdem_fracture.analysis.fragments import (FRAGMENT_COLUMNS, ContactWorkRecorder, FragmentRecorder,  # noqa: E402
+                                              state_from_run)
 from error_vs_time import doc_args as _doc_args, git_version, load_average, machine  # noqa: E402
 
 DOC = ROOT / "docs" / "projectile-impact.md"
@@ -101,52 +102,6 @@ CASES = (MAIN + NO_ZONE + [dataclasses.replace(c, name=c.name + "_rec", recorder
 
 
 # ============================================================================ recorders
-class ContactWork(gf.SeriesRecorder):
-    """(10,): the ball's momentum (N s, 3); the impulse of the general contact on it so far (N s,
-    3), by the trapezoidal rule of the velocity-Verlet kicks; the number of force evaluations seen;
-    the work of the general contact's forces so far (J, trapezoidal: sum of (F_k + F_k+1) / 2 .
-    (u_k+1 - u_k)); its ledger energy now and at the first evaluation (J: the pairs' potential
-    plus the energy lost). For a conservative contact work + energy - energy0 = 0."""
-    name, units = "contact_work", "SI"
-
-    def prepare(self, system):
-        T = system.n_tets
-        tets = system.mesh.groups["projectile"].entities
-        self.nodes = (np.arange(4)[:, None] * T + tets[None, :]).ravel()
-        self.mass = system.mass[self.nodes]
-        gc = system.general_contact
-        original = gc.forces
-        self.sum, self.first, self.last, self.calls = np.zeros(3), None, np.zeros(3), 0
-        self.work, self.e, self.e0, self.f_prev, self.u_prev = 0.0, 0.0, None, None, None
-
-        def forces(u, f):
-            e = original(u, f)  # the engine's step, untouched
-            scratch = np.zeros_like(f)
-            gc.peek(u, scratch)  # the same contact forces again, alone
-            F = scratch[:, self.nodes].sum(axis=1)
-            if self.first is None:
-                self.first, self.e0 = F.copy(), e
-            else:
-                self.work += 0.5 * float(np.sum((self.f_prev + scratch) * (u - self.u_prev)))
-            self.sum += F
-            self.last, self.e = F, e
-            self.f_prev, self.u_prev = scratch, np.array(u)
-            self.calls += 1
-            return e
-
-        gc.forces = forces  # the integrator looks the method up on the object at every evaluation
-        return (10,)
-
-    def labels(self):
-        return ["px", "py", "pz", "impulse_x", "impulse_y", "impulse_z", "evaluations", "work_J", "energy_J",
-                "energy0_J"]
-
-    def sample(self, integ):
-        p = (self.mass * integ.state.v[:, self.nodes]).sum(axis=1)
-        impulse = integ.dt * (self.sum - 0.5 * self.first - 0.5 * self.last)
-        return np.concatenate([p, impulse, [self.calls, self.work, self.e, self.e0]])
-
-
 # ============================================================================ running
 def scenario_path(case: Case, work: Path) -> Path:
     """The scenario file of a case: scenarios/..., or for ``no_zone`` a copy without the contact
@@ -196,7 +151,7 @@ def run_case(case: Case, work: Path) -> None:
     folder = work / case.name
     sim = gf.Simulation.from_toml(scenario_path(case, work), list(case.sets))
     if case.recorders:
-        sim.recorders = [ContactWork(), FragmentRecorder(EVERY)]
+        sim.recorders = [ContactWorkRecorder(), FragmentRecorder(EVERY)]
     with open(work / f"{case.name}.log", "w") as logf:
         def log(*parts):
             line = " ".join(str(p) for p in parts)
@@ -723,7 +678,7 @@ same scene as `gdem run`): {'; '.join(f"{r['label']}: `{r['command']}`" for r in
   (fragments, the ball's velocity, fragments touching, deleted faces in contact at the end), and "every
   {EVERY}th step": a second run of each scene with two recorders, `FragmentRecorder` (the test's
   recorder: `fragment_state` at every {EVERY}th force evaluation, the largest value of each count between
-  output steps) and `ContactWork` (every force evaluation). The recorders
+  output steps) and `ContactWorkRecorder` (every force evaluation). The recorders
   {"changed nothing: each replay's ledger series and contact summary equal its plain run's bit for bit" if all_same else "CHANGED the runs: a replay's ledger series differ from its plain run's"};
   they slow the runs down ({', '.join(f"{r['rec_wall_s']:.0f} s" for r in rec_rows)} for the three), so the
   wall times are the plain runs'.
@@ -733,9 +688,9 @@ same scene as `gdem run`): {'; '.join(f"{r['label']}: `{r['command']}`" for r in
   faces' compression contact included), {_pct(L['contact'] / ke)} general contact, {_pct(L['released'] / ke)}
   released.
 * The ball's momentum change equals the impulse the general contact gave it to
-  {', '.join(f"{r['impulse_err']:.1e}" for r in rec_rows)} of its initial momentum (the three runs; `ContactWork`:
+  {', '.join(f"{r['impulse_err']:.1e}" for r in rec_rows)} of its initial momentum (the three runs; `ContactWorkRecorder`:
   the contact kernel's forces on the ball's nodes, integrated as the velocity-Verlet kicks do).
-* General contact's own energy: `ContactWork` also integrates the work of the contact's forces on all nodes
+* General contact's own energy: `ContactWorkRecorder` also integrates the work of the contact's forces on all nodes
   (trapezoidal rule, the rule of the kicks); that work plus the change of the contact's ledger energy (its
   pairs' potential plus `energy_lost_J`) stays within {max(r['gc_mismatch'] for r in rec_rows):.1e} of KE0
   (the table's row): the contact's forces are the gradient of its energy, within the step's rounding.
@@ -800,7 +755,7 @@ below 1 %):
 
 What remains, {_pct(fast['resid_max'])} of KE0 at 40 m/s ({_pct(coarse['resid_max'])} and
 {_pct(full['resid_max'])} at 20 m/s, coarse and full), is hardly general contact's: its work against its
-energy is {fast['gc_mismatch']:.1e} of KE0 at 40 m/s (`ContactWork`, measured here). The rest is in the bonds'
+energy is {fast['gc_mismatch']:.1e} of KE0 at 40 m/s (`ContactWorkRecorder`, measured here). The rest is in the bonds'
 forces (the bond law and the compression contact of the deleted faces, one kernel). Of that, the bond law's
 own forces account for about 0.36 % of KE0 at 40 m/s: in the rotating mid-surface frame they are not the exact
 gradient of its energy when fragments turn. That number was measured separately, not by this script (coarse

@@ -110,12 +110,17 @@ def tet_forces(system, u, f, corotational, energy, stress=NO_STRESS):
     if tm.uniform:
         element_forces(u, f, g.grad, g.volume, system.lam, system.mu, corotational, energy, stress)
         return
-    (v1, l1, m1), (v2, l2, m2) = tm.passes(g.volume)
+    # the weighted volumes and the second pass's arrays, made once per system (not per step)
+    cache = getattr(system, "_tet_passes", None)
+    if cache is None or cache[0] is not g.volume:
+        cache = system._tet_passes = (g.volume, tm.passes(g.volume))
+    (v1, l1, m1), (v2, l2, m2) = cache[1]
+    scratch = getattr(system, "_tet_scratch", None)
+    if scratch is None or [a.shape for a in scratch] != [f.shape, energy.shape, stress.shape]:
+        scratch = system._tet_scratch = (np.empty_like(f), np.empty_like(energy), np.empty_like(stress))
+    f2, e2, s2 = scratch  # element_forces overwrites them (energy and stress where wanted)
     want_e = energy.shape[0] == g.volume.shape[0]
     want_s = stress.shape[1] == g.volume.shape[0]
-    e2 = np.zeros_like(energy)
-    s2 = np.zeros_like(stress)
-    f2 = np.zeros_like(f)
     element_forces(u, f, g.grad, v1, l1, m1, corotational, energy, stress)
     element_forces(u, f2, g.grad, v2, l2, m2, corotational, e2, s2)
     f += f2

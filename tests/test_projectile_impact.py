@@ -1,16 +1,16 @@
-"""The projectile scene (issue 15, item 5): the ``sphere_on_plate`` generator
+"""The projectile scene (issue 15, item 5): the ``projectile_on_plate`` generator
 (gdem_fracture/mesh/projectile.py) and the coarse scenario scenarios/projectile_impact_coarse.toml
-run end to end (a glass sphere at 150 m/s on a free glass plate, general contact on).
+run end to end (a glass ball at 20 m/s, and at 40 m/s, on a free glass plate, general contact on).
 
 The run goes through the Python API (``Simulation.from_toml``, the same scene as ``gdem run``)
 with two recorders that read the engine's state:
 
-* ``ProjectileImpulse`` wraps the general contact's ``forces`` (the integrator calls it once per
+* ``ContactWorkRecorder`` (gdem_fracture.analysis.fragments) wraps the general contact's ``forces`` (the integrator calls it once per
   force evaluation) and sums the contact force on the projectile's nodes: the impulse of contact
   on the projectile by the trapezoidal rule of the velocity-Verlet kicks, dt (F_0/2 + F_1 + ... +
   F_n/2), against the projectile's momentum change;
-* ``FragmentRecorder`` (gdem_fracture.analysis.fragments) counts, at every output step, the fragments (connected components of the tets
-  over the bonds in place) and the penetrating contact pairs (``fragments.fragment_state``:
+* ``FragmentRecorder`` (the same module) counts, at every output step, the fragments (connected
+  components of the tets over the bonds in place) and the penetrating contact pairs (``fragments.fragment_state``:
   the narrow-phase tests of the contact kernel on the engine's own broad-phase candidates),
   among them the pairs between two plate tets of different fragments (fragments colliding).
 """
@@ -25,7 +25,8 @@ import pytest
 import gdem_fracture as gf
 from gdem_fracture.errors import InputError
 from gdem_fracture.mesh import MESH_BUILDERS, check_mesh
-from gdem_fracture.analysis.fragments import FRAGMENT_COLUMNS, FragmentRecorder, fragment_labels, state_from_run
+from gdem_fracture.analysis.fragments import (FRAGMENT_COLUMNS, ContactWorkRecorder, FragmentRecorder, fragment_labels,
+                                              state_from_run)
 from gdem_fracture.mesh.projectile import build_projectile_on_plate
 from gdem_fracture.scenario.loader import load_scenario
 
@@ -157,43 +158,6 @@ def test_fragment_labels():
 
 
 # ----------------------------------------------------------------------------- the coarse run
-class ProjectileImpulse(gf.SeriesRecorder):
-    """(7,): the projectile's momentum (N s, 3), the impulse of contact on it so far (N s, 3), the
-    number of force evaluations seen."""
-    name, units = "projectile_impulse", "N s"
-
-    def prepare(self, system):
-        T = system.n_tets
-        tets = system.mesh.groups["projectile"].entities
-        self.nodes = (np.arange(4)[:, None] * T + tets[None, :]).ravel()
-        self.mass = system.mass[self.nodes]
-        gc = system.general_contact
-        original = gc.forces
-        self.sum, self.first, self.last, self.calls = np.zeros(3), None, np.zeros(3), 0
-
-        def forces(u, f):
-            e = original(u, f)  # the engine's step, untouched (bitwise the run without recorders)
-            # the same contact forces again, into a scratch array: the kernel on the pair list the
-            # engine just used
-            scratch = np.zeros_like(f)
-            gc.peek(u, scratch)
-            F = scratch[:, self.nodes].sum(axis=1)
-            if self.first is None:
-                self.first = F.copy()
-            self.sum += F
-            self.last = F
-            self.calls += 1
-            return e
-
-        gc.forces = forces  # the integrator looks the method up on the object at every evaluation
-        return (7,)
-
-    def sample(self, integ):
-        p = (self.mass * integ.state.v[:, self.nodes]).sum(axis=1)
-        impulse = integ.dt * (self.sum - 0.5 * self.first - 0.5 * self.last)
-        return np.concatenate([p, impulse, [self.calls]])
-
-
 def _run(tmp_path_factory, name, overrides=(), recorders=()):
     n = numba.get_num_threads()
     numba.set_num_threads(1)
@@ -208,14 +172,14 @@ def _run(tmp_path_factory, name, overrides=(), recorders=()):
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """The coarse scene as it is (20 m/s)."""
-    return _run(tmp_path_factory, "projectile_impact_coarse", recorders=[ProjectileImpulse(), FragmentRecorder(every=5)])
+    return _run(tmp_path_factory, "projectile_impact_coarse", recorders=[ContactWorkRecorder(), FragmentRecorder(every=5)])
 
 
 @pytest.fixture(scope="module")
 def fast_run(tmp_path_factory):
     """The same scene at 40 m/s: more fragments, some of them collide."""
     return _run(tmp_path_factory, "projectile_impact_coarse_40", ["initial.0.velocity=[0.0, 0.0, -40.0]"],
-                [ProjectileImpulse(), FragmentRecorder(every=5)])
+                [ContactWorkRecorder(), FragmentRecorder(every=5)])
 
 
 def _col(res, name):
@@ -230,7 +194,7 @@ def test_run_finishes_and_the_ledger_closes(run):
     s = run.summary
     assert s["status"] == "finished" and s["mode"] == "particles"
     ke0 = s["initial_kinetic_J"]
-    assert ke0 == pytest.approx(0.5 * 20.0 ** 2 * run.series["projectile_impulse"][0, 2] / -20.0, rel=1e-12)
+    assert ke0 == pytest.approx(0.5 * 20.0 ** 2 * run.series["contact_work"][0, 2] / -20.0, rel=1e-12)
     assert run.series["kinetic"][0] == pytest.approx(ke0, rel=1e-12)
     assert _residual(run) < 0.01, _residual(run)
     names = [st["name"] for st in s["stages"]]
@@ -240,7 +204,7 @@ def test_run_finishes_and_the_ledger_closes(run):
 def test_total_momentum_is_constant(run):
     """No supports, no loads: the total momentum is the projectile's initial one to round-off."""
     p = run.series["momentum"]
-    p0 = run.series["projectile_impulse"][0, :3]
+    p0 = run.series["contact_work"][0, :3]
     assert np.abs(p0[:2]).max() < 1e-12 * abs(p0[2]) and p0[2] < 0
     assert np.abs(p - p[0]).max() < 1e-9 * abs(p0[2])
     assert np.abs(p[0] - p0).max() < 1e-12 * abs(p0[2])
@@ -248,7 +212,7 @@ def test_total_momentum_is_constant(run):
 
 def test_projectile_is_stopped_by_contact_not_passing_through(run):
     s = run.summary
-    pi = run.series["projectile_impulse"]
+    pi = run.series["contact_work"]
     p, impulse = pi[:, :3], pi[:, 3:6]
     # it reaches the plate: projectile-plate pairs, and most of its momentum along -z is gone
     assert _col(run, "projectile_plate_pairs").max() > 0
@@ -300,7 +264,7 @@ def test_fragments_collide_at_40_m_per_s(fast_run):
     assert _col(fast_run, "colliding_fragment_pairs").max() > 0
     assert (_col(fast_run, "fragment_pairs_bonded") == 0).all()
     # the rest of the scene as at 20 m/s
-    pi = fast_run.series["projectile_impulse"]
+    pi = fast_run.series["contact_work"]
     assert np.abs((pi[:, :3] - pi[0, :3]) - pi[:, 3:6]).max() < 1e-9 * abs(pi[0, 2])
     assert np.abs(fast_run.series["momentum"] - fast_run.series["momentum"][0]).max() < 1e-9 * abs(pi[0, 2])
     # the ball's own penetration (read every 5th step) stays below 1 % of the tet size; the deepest

@@ -257,5 +257,52 @@ class FragmentRecorder(_recorder_base()):
         return row
 
 
+
+class ContactWorkRecorder(_recorder_base()):
+    """The series ``contact_work`` of a projectile scene (group ``projectile``), (10,): the ball's momentum (N s, 3); the impulse of the general contact on it so far (N s,
+    3), by the trapezoidal rule of the velocity-Verlet kicks; the number of force evaluations seen;
+    the work of the general contact's forces so far (J, trapezoidal: sum of (F_k + F_k+1) / 2 .
+    (u_k+1 - u_k)); its ledger energy now and at the first evaluation (J: the pairs' potential
+    plus the energy lost). For a conservative contact work + energy - energy0 = 0."""
+    name, units = "contact_work", "SI"
+
+    def prepare(self, system):
+        T = system.n_tets
+        tets = system.mesh.groups["projectile"].entities
+        self.nodes = (np.arange(4)[:, None] * T + tets[None, :]).ravel()
+        self.mass = system.mass[self.nodes]
+        gc = system.general_contact
+        original = gc.forces
+        self.sum, self.first, self.last, self.calls = np.zeros(3), None, np.zeros(3), 0
+        self.work, self.e, self.e0, self.f_prev, self.u_prev = 0.0, 0.0, None, None, None
+
+        def forces(u, f):
+            e = original(u, f)  # the engine's step, untouched
+            scratch = np.zeros_like(f)
+            gc.peek(u, scratch)  # the same contact forces again, alone
+            F = scratch[:, self.nodes].sum(axis=1)
+            if self.first is None:
+                self.first, self.e0 = F.copy(), e
+            else:
+                self.work += 0.5 * float(np.sum((self.f_prev + scratch) * (u - self.u_prev)))
+            self.sum += F
+            self.last, self.e = F, e
+            self.f_prev, self.u_prev = scratch, np.array(u)
+            self.calls += 1
+            return e
+
+        gc.forces = forces  # the integrator looks the method up on the object at every evaluation
+        return (10,)
+
+    def labels(self):
+        return ["px", "py", "pz", "impulse_x", "impulse_y", "impulse_z", "evaluations", "work_J", "energy_J",
+                "energy0_J"]
+
+    def sample(self, integ):
+        p = (self.mass * integ.state.v[:, self.nodes]).sum(axis=1)
+        impulse = integ.dt * (self.sum - 0.5 * self.first - 0.5 * self.last)
+        return np.concatenate([p, impulse, [self.calls, self.work, self.e, self.e0]])
+
+
 __all__ = ["state_from_run", "contact_pairs", "fragment_labels", "fragment_state", "FragmentRecorder",
-           "FRAGMENT_COLUMNS"]
+           "FRAGMENT_COLUMNS", "ContactWorkRecorder"]
