@@ -5,8 +5,8 @@ beam and the mode-I DCB, side by side in one process (issue 14), written to docs
     python benchmarks/error_vs_time.py --only rod --no-write  # the rod only (~15 s), doc untouched
     python benchmarks/error_vs_time.py --quick --no-write     # the coarse scenarios (3-5 min), to check the script
 
-The full run is mostly the particle DCB (20-40 min), then the adaptive DCB at 0.5 mm (~8 min) and
-the particle notched beam (4-7 min).
+The full run is mostly the particle DCB (20-40 min), then the particle notched beam (4-7 min) and
+the adaptive DCB at 0.5 mm (~3 min).
 
 Options: ``--only rod,petersson,dcb`` a subset of the benchmarks; ``--quick`` the coarse scenarios
 (``scenarios/*_coarse.toml`` where they exist; the DCB's adaptive case on the coarse particle
@@ -82,6 +82,8 @@ DCB_COARSE_SETS = {"mesh.element_size": 0.002, "loads.0.time_function.value": 0.
                    "loads.0.time_function.duration": 0.001, "loads.1.time_function.value": 0.5,
                    "loads.1.time_function.duration": 0.001, "time.end": 0.0041, "time.output_interval": 1.0e-5}
 DCB_FINE_SETS = {"mesh.element_size": 0.0005, "time.mass_scaling_dt": 7.5e-8}
+#: the DCB adaptive case on the particle scenario's 1 mm elements (6 through an arm; the scenario: 8)
+DCB_1MM_SETS = {"mesh.element_size": 0.001, "time.mass_scaling_dt": 1.5e-7}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,6 +123,7 @@ def cases(bench: str, quick: bool) -> list[Case]:
             out.append(Case("dcb", "adaptive, 2 mm", "dcb_mode1_adaptive.toml", dict(DCB_COARSE_SETS)))
         else:
             out += [Case("dcb", "adaptive", "dcb_mode1_adaptive.toml"),
+                    Case("dcb", "adaptive, 1 mm", "dcb_mode1_adaptive.toml", dict(DCB_1MM_SETS)),
                     Case("dcb", "adaptive, 0.5 mm", "dcb_mode1_adaptive.toml", dict(DCB_FINE_SETS))]
         out.append(Case("dcb", "continuum", None, note="cannot crack (not run: no pre-crack either, the mesh is "
                                                         "conforming across the mid-plane)"))

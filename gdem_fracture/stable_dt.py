@@ -89,15 +89,18 @@ def _shared_row_sums(system, tet_rows):
 def _bond_row_sums(system):
     """(N,) Gershgorin row sums of the bonds per exploded node: 2 K A / 3 per bonded face. An
     adaptive system: its contact penalty on every face that may crack, 2 k_c A / 3 per face and
-    vertex node (inserted extrinsic faces add no elastic stiffness; their contact does)."""
+    vertex node on each side (inserted extrinsic faces add no elastic stiffness; their contact
+    does). Both sides: a pair's block k [[1, -1], [-1, 1]] has the rows 2k of either node, and the
+    lighter of the two sets the bound (a vertex not yet split counts twice, which is safe)."""
     rows = np.zeros(system.n_nodes)
     if system.kind == "adaptive":
         k = system.contact_stiffness
         if k > 0.0:
             on = (system.candidate != 0) | (system.cracked != 0)
             contrib = np.repeat(2.0 * k * system.face_area[on] / 3.0, 3)
-            nodes = system.node_of[system.topology.corners[on, 0, :].ravel()]
-            np.add.at(rows, nodes, contrib)
+            for side in (0, 1):
+                nodes = system.node_of[system.topology.corners[on, side, :].ravel()]
+                np.add.at(rows, nodes, contrib)
         return rows
     if system.kind != "particles" or system.n_bonds == 0:
         return rows

@@ -52,7 +52,8 @@ def step_stages(system, tractions=(), velocities=(), damping: float = 0.0, *, lo
                             "" if small else "co-rotated continuum tets"))
     elif kind == "adaptive":
         stages.append(Stage("tet_forces", "elastic forces of the shared-node tets" +
-                            (" (co-rotated)" if system.corotational else " (small strain)"), False,
+                            (" (co-rotated)" if system.corotational else
+                             " (assembled small-strain stiffness, rebuilt at each split)"), False,
                             "an adaptive mesh (its nodes split)"))
         if not system.extrinsic:  # an intrinsic law on pre-designated faces, nothing inserted
             stages.append(Stage("cohesive_faces", f"law '{system.law.name}' on the {system.n_bonded} bonded faces "

@@ -143,8 +143,8 @@ def test_the_check_finds_the_faces_normal_to_a_uniaxial_stress_beyond_the_streng
     stress = 2.5e6
     s._sig[:] = 0.0
     s._sig[2] = stress
-    n_over = s._module.check_faces(s._sig, s.topology.pairs, s.face_normal, s.face_axis, s.candidate, s._params,
-                                   s._pfield, s._margin, s._tloc, s.front, s._tvert, s._von)
+    n_over = s._module.check_faces(s._sig, s.topology.pairs, s.face_normal, s.face_axis, s.candidate, s._check_ids,
+                                   s._params, s._pfield, s._margin, s._tloc, s.front, s._tvert, s._von)
     nz = s.face_normal[:, 2]
     np.testing.assert_allclose(s._margin, stress * np.abs(nz) - 2.0e6, rtol=1e-12, atol=1e-6)
     np.testing.assert_allclose(s._tloc[:, 0], stress * nz ** 2, rtol=1e-12, atol=1e-6)
@@ -360,7 +360,7 @@ def test_the_front_vertex_traction_of_a_uniform_stress_is_the_stress_on_the_plan
     sigma = lam * np.trace(eps) * np.eye(3) + 2 * mu * eps
     plane = plane_faces(s, 0.02)
     s.front[:] = plane
-    vertex_tractions(s.front, s._front_row, s.topology.corners, s.topology.vertices, s.topology.vertex_ptr,
+    vertex_tractions(np.nonzero(plane)[0], s.front, s._front_row, s.topology.corners, s.topology.vertices, s.topology.vertex_ptr,
                      s.topology.vertex_corner, s.node_of, s._f_exp, s._corner_mass, s._front_offset, s._front_side,
                      s._front_weight, s.reference, integ.state.u, s._tvert, s._von)
     pts = mesh.points[s.topology.vertices]  # (nf, 3, 3)
@@ -428,3 +428,112 @@ def test_a_vertex_of_20_plus_tets_splits_into_its_connected_groups(how):
     expected = {"one": 1, "all": tets.size, "plane": 2}
     if how in expected:
         assert n_groups == expected[how]
+
+
+def _element_path(s, u):
+    """The tets' nodal forces, stresses and corner forces of system ``s`` at u by the element
+    kernel on the exploded corners (the path of co-rotated kinematics)."""
+    from gdem_fracture.kernels import continuum as ck
+    from gdem_fracture.kernels.tet_element import NO_STRESS  # noqa: F401
+
+    T = s.n_tets
+    ue = np.ascontiguousarray(u[:, s.node_of])
+    fe = np.zeros((3, 4 * T))
+    sig = np.zeros((6, T))
+    energy = np.zeros(T)
+    element_forces(ue, fe, s.geometry.grad, s.geometry.volume, s.lam, s.mu, False, energy, sig)
+    f = np.zeros((3, s.n_nodes))
+    ck.scatter_sum(fe, s.indptr, s.members, f)
+    return f, sig, fe, float(energy.sum())
+
+
+def test_small_strain_tets_take_the_assembled_stiffness_equal_to_the_element_kernel_through_splits():
+    """Small strain: the adaptive system's tets act through the assembled stiffness f = -K u,
+    rebuilt at each split, and compute the stresses (the insertion check's) and corner forces (the
+    front vertex check's) for the tets that need them only. Against the element kernel on the
+    exploded corners: forces and energy to round-off, stresses and corner forces bitwise, before
+    and after a plane of faces is inserted and its vertices split."""
+    mesh = bar()
+    s = AdaptiveSystem(mesh, CONCRETE, _law(), _params(), corotational=False)
+    assert s.assembled
+    rng = np.random.default_rng(3)
+    for stage in ("whole", "split"):
+        if stage == "split":
+            cut = np.nonzero(plane_faces(s, 0.015))[0]
+            s._insert(cut, time=None)
+            s._split(cut)
+            s.new_parent = np.zeros(0, dtype=np.int64)
+            assert s.n_nodes > mesh.n_points and s._any_front and s._front_tets.size
+        u = 1.0e-5 * rng.standard_normal((3, s.n_nodes))
+        f = np.zeros((3, s.n_nodes))
+        strain, _, _ = s._internal(u, f, np.zeros(s.n_tets), commit=True)
+        f_ref, sig_ref, fe_ref, e_ref = _element_path(s, u)
+        scale = np.abs(f_ref).max()
+        # the inserted faces' forces are in f too: take them out by the same kernel
+        if s.live.size:
+            from gdem_fracture.kernels.cohesive_faces import scatter_face_forces
+            s._module.cohesive_forces(s.reference, u, s.node_of, s.topology.corners, s.face_area, s.live, s._params,
+                                      s._pfield, s.state_old, s.state_new.copy(), s._fq, s._eb, False)
+            scatter_face_forces(s.node_of, s.topology.corners, s.live, s._fq, f_ref)
+        assert np.abs(f - f_ref).max() < 1e-12 * scale
+        assert strain == pytest.approx(e_ref, rel=1e-12)
+        c = s._check_tets
+        assert c.size and np.array_equal(s._sig[:, c], sig_ref[:, c])
+        if s._any_front:
+            T = s.n_tets
+            cols = (np.arange(4)[:, None] * T + s._front_tets[None, :]).ravel()
+            assert np.array_equal(s._f_exp[:, cols], fe_ref[:, cols])
+        # the stable step's product: the tets alone
+        ft = np.zeros_like(f)
+        s.tet_forces(u, ft)
+        ft_ref = _element_path(s, u)[0]
+        assert np.abs(ft - ft_ref).max() < 1e-12 * scale
+
+
+def test_the_compiled_block_structure_is_the_numpy_one():
+    """kernels.continuum.bsr_structure_of (compiled, from the corner -> node map; the adaptive mode
+    rebuilds it at every split) gives the arrays of bsr_structure (numpy, from the cells)."""
+    from gdem_fracture.kernels import continuum as ck
+
+    mesh = structured_box((5, 4, 3), (0.05, 0.04, 0.03))
+    node_of = np.ascontiguousarray(mesh.tets.T.reshape(-1), dtype=np.int64)
+    order = np.argsort(node_of, kind="stable").astype(np.int64)
+    ptr = np.concatenate([[0], np.cumsum(np.bincount(node_of, minlength=mesh.n_points))]).astype(np.int64)
+    want = ck.bsr_structure(mesh.tets, mesh.n_points)
+    got = ck.bsr_structure_of(node_of, mesh.n_points, ptr, order)
+    for a, b in zip(want, got):
+        assert a.dtype == b.dtype and np.array_equal(a, b)
+
+
+def test_the_step_bound_of_the_face_contacts_holds_on_the_lighter_side_of_a_crack():
+    """stable_dt._bond_row_sums: the contact penalty of a cracked face couples each node pair
+    (owner copy q, partner copy p) by k A / 3, whose block's largest frequency is
+    k A / 3 (1/m_q + 1/m_p); the Gershgorin rows must bound it on both sides. With the rows on
+    the owner's nodes only (as before), a partner copy lighter than its owner was missed: measured
+    on the adaptive DCB at 0.667 mm, whose mass scaling then left those nodes unscaled and whose
+    energy balance broke in the first 0.1 ms. Checked against the exact largest eigenvalue of
+    M^-1 K of the faces' pairs, on a pre-cracked bar where no other face may crack, its owner-side
+    copies four times heavier (as mass scaling may leave them)."""
+    from gdem_fracture import stable_dt
+
+    mesh = bar()
+    probe = AdaptiveSystem(mesh, CONCRETE, _law(), _params(penalty=1.0e14))
+    cut = plane_faces(probe, 0.015)
+    s = AdaptiveSystem(mesh, CONCRETE, _law(), _params(penalty=1.0e14), precracked=cut,
+                       insertable=np.zeros(probe.n_faces, dtype=bool))
+    heavy = np.unique(s.node_of[s.topology.corners[s.cracked != 0, 0, :].ravel()])
+    s.mass[heavy] *= 4.0
+    k = s.contact_stiffness
+    assert k > 0
+    N = s.n_nodes
+    L = np.zeros((N, N))
+    co = s.topology.corners
+    for b in np.nonzero(s.cracked)[0]:
+        for i in range(3):
+            q, p = s.node_of[co[b, 0, i]], s.node_of[co[b, 1, i]]
+            kk = k * s.face_area[b] / 3.0
+            L[q, q] += kk; L[p, p] += kk; L[q, p] -= kk; L[p, q] -= kk
+    r = 1.0 / np.sqrt(s.mass)
+    w2 = np.linalg.eigvalsh(r[:, None] * L * r[None, :]).max()
+    rows = stable_dt._bond_row_sums(s)
+    assert (rows / s.mass).max() >= w2 * (1.0 - 1e-12)

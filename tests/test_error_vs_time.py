@@ -72,6 +72,7 @@ def test_cases_and_command_line(evt):
         for c in full[b] + quick[b]:
             assert c.scenario is None or (ROOT / "scenarios" / c.scenario).is_file()
     assert all("coarse" in c.scenario for c in quick["petersson"][:2])
-    assert [c.slug for c in full["dcb"]] == ["dcb-particles", "dcb-adaptive", "dcb-adaptive_0.5_mm", "dcb-continuum"]
+    assert [c.slug for c in full["dcb"]] == ["dcb-particles", "dcb-adaptive", "dcb-adaptive_1_mm", "dcb-adaptive_0.5_mm",
+                                                 "dcb-continuum"]
     assert evt.doc_args(["--only", "rod", "--out", "/x", "--no-write", "--doc=/y.md", "--quick"]) == \
         ["--only", "rod", "--quick"]

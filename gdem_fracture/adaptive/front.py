@@ -93,12 +93,14 @@ def front_tables(topology, mesh, faces: np.ndarray):
 
 
 @nb.njit(parallel=True, cache=True)
-def vertex_tractions(front, row, faces_corners, vertices, vertex_ptr, vertex_corner, node_of, f_exp, corner_mass,
+def vertex_tractions(ids, front, row, faces_corners, vertices, vertex_ptr, vertex_corner, node_of, f_exp, corner_mass,
                      offset, side, weight, X, u, tvert, on):
-    """For every front face b (front[b] != 0; row[b] its row in the tables): tvert[b, i] = the local
-    traction (tn, ts1, ts2) at its vertex i (module docstring), on[b, i] = 1 where it was
-    evaluated (the vertex not yet split)."""
-    for b in nb.prange(front.shape[0]):
+    """For every front face b among ``ids`` (front[b] != 0; row[b] its row in the tables):
+    tvert[b, i] = the local traction (tn, ts1, ts2) at its vertex i (module docstring), on[b, i]
+    = 1 where it was evaluated (the vertex not yet split). ``f_exp`` is read at the corners
+    around the faces' vertices only."""
+    for r in nb.prange(ids.shape[0]):
+        b = ids[r]
         for i in range(3):
             on[b, i] = 0
         if front[b] == 0:

@@ -13,6 +13,13 @@ divides its lumped mass by the tets on each side, so mass and momentum are conse
 round-off) and no energy appears: the kinetic energy is unchanged, the tets' strain is
 unchanged, and the new faces hold no energy at zero opening.
 
+In small strain the tets act through the assembled stiffness (f = -K u, the continuum mode's
+product, in 3x3 node blocks), rebuilt at every split (``kernels.continuum.bsr_structure_of``);
+the check's stresses and the front's corner forces are computed for the tets that need them
+alone (``tet_element.subset_stresses``, ``subset_corner_forces``), so a step costs about what
+the continuum's does plus the inserted faces. Co-rotated tets take the element kernel on the
+exploded corners (gather, element forces with every stress, scatter).
+
 The node count grows at splits: ``n_nodes`` is the current count; ``new_parent`` lists, for the
 nodes added since the integrator last synchronised (``ExplicitIntegrator.sync_nodes``), the node
 each one copies. Vertices under a load (``pin``) are never split.
@@ -26,7 +33,7 @@ from gdem_fracture.adaptive.front import front_tables, vertex_tractions
 from gdem_fracture.adaptive.topology import face_topology, split_vertices
 from gdem_fracture.kernels import continuum as ck
 from gdem_fracture.kernels.cohesive_faces import face_kernel_module, scatter_face_forces
-from gdem_fracture.kernels.tet_element import NO_STRESS, element_forces
+from gdem_fracture.kernels.tet_element import NO_STRESS, element_forces, subset_corner_forces, subset_stresses
 from gdem_fracture.mesh.tet_mesh import TetMesh
 from gdem_fracture.particles import TetGeometry
 from gdem_fracture.scene import MaterialSpec
@@ -71,6 +78,11 @@ class AdaptiveSystem:
         self.reference = np.ascontiguousarray(mesh.points.T)
         self.mesh_node = np.arange(mesh.n_points, dtype=np.int64)
         self.new_parent = np.zeros(0, dtype=np.int64)  # nodes added since the last sync
+        # small strain: the tets' forces are f = -K u with the assembled stiffness (as the continuum
+        # mode's), rebuilt at every split; the stresses of the tets next to candidate faces and the
+        # corner forces around the crack front's vertices are computed for those tets alone
+        self.assembled = not self.corotational
+        self._bsr = None
         self._rebuild_scatter()
         self._u_exp = np.zeros((3, 4 * T))
         self._f_exp = np.zeros((3, 4 * T))
@@ -124,10 +136,12 @@ class AdaptiveSystem:
          self._vface) = front_tables(top, mesh, cand)
         self.front = np.zeros(nf, dtype=np.uint8)
         self._any_front = False
+        self._front_ids = np.zeros(0, dtype=np.int64)  # the front faces (compact)
+        self._front_tets = np.zeros(0, dtype=np.int64)  # the tets around their vertices
         self._tvert = np.zeros((nf, 3, 3))
         self._von = np.zeros((nf, 3), dtype=np.uint8)
         self.live = np.zeros(0, dtype=np.int64)  # inserted faces, in insertion order
-        self._margin = np.zeros(nf)
+        self._margin = np.full(nf, -1.0)
         self._tloc = np.zeros((nf, 3))
         self._fq = np.zeros((0, 9))
         self._eb = np.zeros((0, 2))
@@ -157,6 +171,9 @@ class AdaptiveSystem:
             self._insert(idx, time=None)
             self._split(idx)
             self.new_parent = np.zeros(0, dtype=np.int64)
+        # the faces the check visits (candidates only ever drop out) and the tets whose stresses it reads
+        self._check_ids = np.nonzero(self.candidate)[0].astype(np.int64)
+        self._check_tets = np.unique(self.topology.pairs[self._check_ids].ravel()).astype(np.int64)
 
     # ------------------------------------------------------------------ nodes
     @property
@@ -173,6 +190,11 @@ class AdaptiveSystem:
         counts = np.bincount(self.node_of, minlength=self.n_nodes)
         self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         self.members = order.astype(np.int64)
+        if self.assembled:  # the stiffness on the current nodes (the continuum's, before any split)
+            indptr, indices, slot = ck.bsr_structure_of(self.node_of, self.n_nodes, self.indptr, self.members)
+            vals = np.zeros((9, indices.shape[0]))
+            ck.assemble_bsr(slot, self.geometry.grad, self.geometry.volume, self.lam, self.mu, vals)
+            self._bsr = (indptr, indices, vals)
 
     def rescale_masses(self, before: np.ndarray) -> None:
         """After ``self.mass`` was changed in place from ``before`` (mass scaling): every corner of
@@ -190,13 +212,28 @@ class AdaptiveSystem:
 
     # ------------------------------------------------------------------ forces
     def _internal(self, u, f, energy, commit: bool):
-        """f += internal forces (tets, inserted faces); ``commit``: a step's evaluation (the law
-        state advances; the tets' stresses are kept for the insertion check of the step)."""
-        ck.gather(u, self.node_of, self._u_exp)
+        """f = internal forces (tets, inserted faces); ``commit``: a step's evaluation (the law
+        state advances; the tets' stresses are kept for the insertion check of the step).
+        Returns (the tets' strain energy, the faces' recoverable, dissipated) when ``energy`` has
+        length T (else zeros)."""
         g = self.geometry
-        element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational, energy,
-                       self._sig if commit else NO_STRESS)
-        ck.scatter_sum(self._f_exp, self.indptr, self.members, f)
+        strain = 0.0
+        if self.assembled:
+            ck.bsr_forces(*self._bsr, u, f)
+            if energy.shape[0] != 0:
+                strain = float(ck.half_dot(u, f))
+            if commit:
+                subset_stresses(u, self.node_of, self._check_tets, g.grad, g.volume, self.lam, self.mu, self._sig)
+                if self._any_front:
+                    subset_corner_forces(u, self.node_of, self._front_tets, g.grad, g.volume, self.lam, self.mu,
+                                         self._f_exp)
+        else:
+            ck.gather(u, self.node_of, self._u_exp)
+            element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational, energy,
+                           self._sig if commit else NO_STRESS)
+            ck.scatter_sum(self._f_exp, self.indptr, self.members, f)
+            if energy.shape[0] != 0:
+                strain = float(energy.sum())
         rec = dis = 0.0
         if self.live.size:
             want = energy.shape[0] != 0
@@ -209,11 +246,14 @@ class AdaptiveSystem:
             if commit and self.state_old.shape[0]:
                 ids = self.live
                 self.state_old[:, :, ids] = self.state_new[:, :, ids]
-        return rec, dis
+        return strain, rec, dis
 
     def tet_forces(self, u: np.ndarray, f: np.ndarray) -> None:
         """f = the tets' elastic forces alone (no cohesive face, no state advanced): the stable-step
         estimate's product."""
+        if self.assembled:
+            ck.bsr_forces(*self._bsr, u, f)
+            return
         ck.gather(u, self.node_of, self._u_exp)
         g = self.geometry
         element_forces(self._u_exp, self._f_exp, g.grad, g.volume, self.lam, self.mu, self.corotational,
@@ -222,9 +262,9 @@ class AdaptiveSystem:
 
     def forces(self, u: np.ndarray, f: np.ndarray, with_energy: bool = False) -> Energies | None:
         energy = self._energy if with_energy else self._no_energy
-        rec, dis = self._internal(u, f, energy, commit=True)
+        strain, rec, dis = self._internal(u, f, energy, commit=True)
         if with_energy:
-            return Energies(tet_strain=float(energy.sum()), bond_recoverable=rec, bond_dissipated=dis)
+            return Energies(tet_strain=strain, bond_recoverable=rec, bond_dissipated=dis)
         return None
 
     # ------------------------------------------------------------------ insertion
@@ -238,12 +278,12 @@ class AdaptiveSystem:
         # the tets' stresses of this step's forces (element_forces wrote them); at the front, the
         # vertex tractions of this step's element forces
         if self._any_front:
-            vertex_tractions(self.front, self._front_row, self.topology.corners, self.topology.vertices,
+            vertex_tractions(self._front_ids, self.front, self._front_row, self.topology.corners, self.topology.vertices,
                              self.topology.vertex_ptr, self.topology.vertex_corner, self.node_of, self._f_exp,
                              self._corner_mass, self._front_offset, self._front_side, self._front_weight,
                              self.reference, u, self._tvert, self._von)
         n_over = self._module.check_faces(self._sig, self.topology.pairs, self.face_normal, self.face_axis,
-                                          self.candidate, self._params, self._pfield, self._margin, self._tloc,
+                                          self.candidate, self._check_ids, self._params, self._pfield, self._margin, self._tloc,
                                           self.front, self._tvert, self._von)
         if n_over == 0:
             return []
@@ -292,7 +332,14 @@ class AdaptiveSystem:
         near = self._vface[np.concatenate([np.arange(a, b) for a, b in zip(lo, hi)])] if v.size else v
         self.front[near] = 1
         self.front &= self.candidate
-        self._any_front = bool(self.front.any())
+        self._front_ids = np.nonzero(self.front)[0].astype(np.int64)
+        self._any_front = bool(self._front_ids.size)
+        # the tets at the front faces' vertices: their corner forces are what the vertex check reads
+        top = self.topology
+        fv = np.unique(top.vertices[self._front_ids].ravel())
+        cs = [top.vertex_corner[top.vertex_ptr[x]:top.vertex_ptr[x + 1]] for x in fv]
+        self._front_tets = (np.unique(np.concatenate(cs) % self.n_tets).astype(np.int64) if cs
+                            else np.zeros(0, dtype=np.int64))
 
     def _split(self, idx, u=None):
         """Split the vertices of faces ``idx`` where their tets no longer connect; with ``u`` (a
@@ -328,8 +375,11 @@ class AdaptiveSystem:
             return
         N = self.n_nodes
         f = np.zeros((3, N))  # each node's forces without the new pairs: its tets' and the older pairs'
-        for d in range(3):
-            f[d] = np.bincount(self.node_of, weights=self._f_exp[d], minlength=N)
+        if self.assembled:  # the stiffness is the new topology's already (_split rebuilt it)
+            ck.bsr_forces(*self._bsr, u, f)
+        else:
+            for d in range(3):
+                f[d] = np.bincount(self.node_of, weights=self._f_exp[d], minlength=N)
         k = live.size
         fq = np.zeros((k, 9))
         eb = np.zeros((k, 2))

@@ -33,7 +33,7 @@ from constitutive.law import TractionSeparationLaw
 from gdem_fracture.kernels import slot_codegen
 from gdem_fracture.kernels.law_import import import_module_from_file
 
-GENERATOR_VERSION = "7"
+GENERATOR_VERSION = "8"
 
 
 @dataclass(frozen=True)

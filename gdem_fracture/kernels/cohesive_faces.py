@@ -1,6 +1,8 @@
 """Kernels of the adaptive mode: the insertion check of candidate faces and the forces of
 inserted (cohesive) faces, both generated from the law's declaration (the tets' stresses come
-from the element kernel, ``tet_element.element_forces``).
+from the element kernel, ``tet_element.element_forces``, or in small strain from
+``tet_element.subset_stresses`` for the tets next to candidate faces alone). The check visits the
+faces listed in ``ids`` (those that may ever be inserted), not every interior face.
 
 A candidate face is an interior face of the shared-node mesh. Its traction is taken from the
 mean of the two adjacent tets' stresses (constant-strain tets: one stress each), in the tets'
@@ -47,13 +49,14 @@ class _FaceGen(_Gen):
         eff_args = ", ".join(["tn", "t1", "t2"] + [f"lp{j}" for j in range(self.np)])
         strength = [p.name for p in law.parameters].index(law.strength)
         L = ["@nb.njit(parallel=True, cache=True, error_model='numpy')",
-             "def check_faces(sig, pairs, normal, axis, candidate, params, pfield, margin, tloc, front, tvert, von):",
-             '    """margin[b] = effective traction - strength of each candidate face (else -1), tloc[b]',
+             "def check_faces(sig, pairs, normal, axis, candidate, ids, params, pfield, margin, tloc, front, tvert, von):",
+             '    """margin[b] = effective traction - strength of each candidate face b among ``ids`` (else',
+             '    -1; the faces not in ``ids`` are left alone), tloc[b]',
              '    its local traction (tn, ts1, ts2): of the mean stress of its tets, or, on a front face',
              '    (front[b]), of the largest of its vertex tractions tvert[b, i] where von[b, i]',
              '    (adaptive.front); returns how many faces are at or past their strength."""']
         body = self.param_unpack_scalar()
-        body += ["n_over = 0", "for b in nb.prange(candidate.shape[0]):", "    if candidate[b] == 0:",
+        body += ["n_over = 0", "for k in nb.prange(ids.shape[0]):", "    b = ids[k]", "    if candidate[b] == 0:",
                  "        margin[b] = -1.0", "        continue"]
         per = self.param_unpack_field()
         per += [

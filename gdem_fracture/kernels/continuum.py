@@ -53,6 +53,70 @@ def bsr_structure(tets, n_nodes: int):
 
 
 @nb.njit(cache=True)
+def _bsr_rows(node_of, T, corner_ptr, corners, indptr, indices, count_only):
+    """The sorted block columns of every node row: the nodes that share a tet with it (its
+    corners' tets, through the corner -> node map). ``count_only``: indptr[1:] = the row lengths."""
+    n = corner_ptr.shape[0] - 1
+    mark = np.full(n, -1, dtype=np.int64)
+    row = np.empty(64 * 4, dtype=np.int64)
+    for i in range(n):
+        m = 0
+        for j in range(corner_ptr[i], corner_ptr[i + 1]):
+            t = corners[j] % T
+            for a in range(4):
+                c = node_of[a * T + t]
+                if mark[c] != i:
+                    mark[c] = i
+                    if m == row.shape[0]:
+                        grown = np.empty(2 * m, dtype=np.int64)
+                        grown[:m] = row
+                        row = grown
+                    row[m] = c
+                    m += 1
+        if count_only:
+            indptr[i + 1] = m
+            continue
+        row[:m].sort()
+        p = indptr[i]
+        for k in range(m):
+            indices[p + k] = row[k]
+
+
+@nb.njit(cache=True)
+def _bsr_slots(node_of, T, indptr, indices, slot):
+    """slot[t, 4a+b] = the block of node pair (corner a, corner b) of tet t (a search in row a)."""
+    for t in range(T):
+        for a in range(4):
+            r = node_of[a * T + t]
+            for b in range(4):
+                c = node_of[b * T + t]
+                lo = indptr[r]
+                hi = indptr[r + 1] - 1
+                while lo < hi:  # the columns are sorted
+                    mid = (lo + hi) // 2
+                    if indices[mid] < c:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                slot[t, 4 * a + b] = lo
+
+
+def bsr_structure_of(node_of, n_nodes: int, corner_ptr, corners):
+    """``bsr_structure`` of a mesh given as its corner -> node map ``node_of`` (a*T + t -> node)
+    and the corners of each node (CSR ``corner_ptr``, ``corners``), compiled: the adaptive mode
+    rebuilds it at every vertex split. The same arrays as ``bsr_structure(cells, n_nodes)``."""
+    T = node_of.shape[0] // 4
+    indptr = np.zeros(n_nodes + 1, dtype=np.int64)
+    _bsr_rows(node_of, T, corner_ptr, corners, indptr, np.zeros(0, dtype=np.int32), True)
+    np.cumsum(indptr, out=indptr)
+    indices = np.zeros(int(indptr[-1]), dtype=np.int32)
+    _bsr_rows(node_of, T, corner_ptr, corners, indptr, indices, False)
+    slot = np.zeros((T, 16), dtype=np.int64)
+    _bsr_slots(node_of, T, indptr, indices, slot)
+    return indptr, indices, slot
+
+
+@nb.njit(cache=True)
 def assemble_bsr(slot, grad, volume, lam, mu, vals):
     """vals (9, nb) += small-strain tet stiffness blocks K_ab[i, j] = V (lam g_ai g_bj
     + mu g_bi g_aj + mu (g_a . g_b) delta_ij), row i + 3 j... stored as vals[3 i + j, block]."""
