@@ -14,9 +14,9 @@ co-rotated frame depends on the displacements only), so a scene with several mat
 the tets twice with the same kernels: once with (1, 0) and each tet's volume times its lambda,
 once with (0, 1) and the volume times its mu, and sums (:meth:`TetMaterials.passes`). A scene
 whose tets all have one material takes the single evaluation it always did (bitwise the same run
-as without ``[[bodies]]``). Not yet with several materials: the fused step (the staged step is
-taken), stiffness-proportional damping, the adaptive mode, distributed runs (each refused or
-replaced with one line).
+as without ``[[bodies]]``). A rank of a distributed run takes its tets' part of the field
+(:meth:`TetMaterials.take`). Not yet with several materials: the fused step (the staged step is
+taken), stiffness-proportional damping, the adaptive mode (each refused or replaced with one line).
 """
 from __future__ import annotations
 
@@ -55,6 +55,13 @@ class TetMaterials:
     lam: np.ndarray
     mu: np.ndarray
     uniform: bool
+
+    def take(self, tets: np.ndarray) -> "TetMaterials":
+        """The material field of the tets ``tets`` (a sub-mesh's, in its order: a rank's piece of a
+        distributed run). ``uniform`` stays the whole scene's, so the piece evaluates its tets the
+        way the whole scene does (one pass, or the lambda and mu passes), bit for bit."""
+        tets = np.asarray(tets, dtype=np.int64)
+        return replace(self, body=self.body[tets], density=self.density[tets], lam=self.lam[tets], mu=self.mu[tets])
 
     def passes(self, volume: np.ndarray) -> list[tuple[np.ndarray, float, float]]:
         """[(volume, lambda, mu)] whose tet evaluations sum to this material field's (one pass with

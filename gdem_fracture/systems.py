@@ -56,7 +56,8 @@ DELETION_FIELDS = ("time", "bond", "x", "y", "z", "tet_a", "tet_b", "normal_open
 
 def elastic_body(system, mesh: TetMesh, material: MaterialSpec, corotational: bool, bodies=()) -> None:
     """What every system holds of its body: the mesh, the material and its Lame constants, the
-    material of every tet (``[[bodies]]``: gdem_fracture.materials), and whether the tets are
+    material of every tet (``[[bodies]]``, or a ``TetMaterials`` of this mesh's tets:
+    gdem_fracture.materials), and whether the tets are
     co-rotated (else small strain)."""
     from gdem_fracture.materials import tet_materials
 
@@ -64,7 +65,10 @@ def elastic_body(system, mesh: TetMesh, material: MaterialSpec, corotational: bo
     system.material = material
     system.corotational = bool(corotational)
     system.lam, system.mu = lame(material.young_modulus, material.poisson_ratio)
-    system.tet_material = tet_materials(mesh, material, bodies)
+    from gdem_fracture.materials import TetMaterials
+
+    # ``bodies``: the [[bodies]] specs, or a material field already resolved (a rank's piece)
+    system.tet_material = bodies if isinstance(bodies, TetMaterials) else tet_materials(mesh, material, bodies)
 
 
 class ParticleSystem:

@@ -434,7 +434,6 @@ def _element_path(s, u):
     """The tets' nodal forces, stresses and corner forces of system ``s`` at u by the element
     kernel on the exploded corners (the path of co-rotated kinematics)."""
     from gdem_fracture.kernels import continuum as ck
-    from gdem_fracture.kernels.tet_element import NO_STRESS  # noqa: F401
 
     T = s.n_tets
     ue = np.ascontiguousarray(u[:, s.node_of])

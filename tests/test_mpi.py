@@ -130,6 +130,47 @@ def test_continuum_rod_on_two_metis_ranks_is_bitwise_one_rank(tmp_path, kinemati
              "time.output_interval=1e-5")
 
 
+def _bimaterial_rod(tmp_path) -> Path:
+    """The rod with its part z < 0.42 m a body four times stiffer (its wave twice as fast): the
+    pulse meets the interface and the cut between the ranks within the run."""
+    text = ROD.read_text() + (
+        '\n[[bodies]]\nname = "stiff"\ntets = { box = { min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, 0.42] } }\n'
+        'density = 2789.0\nyoung_modulus = 291.2e9\npoisson_ratio = 0.33\n')
+    path = tmp_path / "bimaterial_rod.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("kind", ["particles", "continuum"])
+def test_bodies_of_two_materials_on_two_ranks_are_bitwise_one_rank(tmp_path, kind):
+    """[[bodies]] on ranks: each rank's system takes its tets' part of the scene's material field
+    (materials.TetMaterials.take) and evaluates them as the whole scene does (the two passes of a
+    scene with several materials; the staged step, as in one process); METIS parts."""
+    import gdem_fracture as gf
+    from gdem_fracture.integrator import ExplicitIntegrator
+    from gdem_fracture.loads.nodal import resolve_loads
+    from gdem_fracture.model_builder import build_model
+    from gdem_fracture.run import choose_time_step
+
+    path = _bimaterial_rod(tmp_path)
+    sets = (f"model.kind={kind}", "time.end=8e-5", "time.output_interval=4e-6")
+    two = _ranks(tmp_path, 2, path, *sets)
+    assert not bool(two["fused"]) and two["halo"].min() > 0
+    # against the one-process run (not a one-rank run: both would share the pieces' materials)
+    scene = gf.Simulation.from_toml(path, list(sets)).scene
+    system = build_model(scene).system
+    assert not system.tet_material.uniform
+    tractions, velocities = resolve_loads(system, scene.loads)
+    integ = ExplicitIntegrator(system, tractions, velocities, choose_time_step(scene, system)[0])
+    for k in range(two["u"].shape[0]):
+        integ.advance_to((k + 1) * scene.time.output_interval)
+        assert np.array_equal(integ.state.u, two["u"][k]), f"u differs at output {k}"
+        assert np.array_equal(integ.state.v, two["v"][k]), f"v differs at output {k}"
+    assert integ.state.step == two["steps"]
+    stiff = system.reference[2] < 0.42
+    assert np.abs(integ.state.v[:, stiff]).max() > 0.0  # the pulse went into the stiff body
+
+
 def test_gdem_run_under_mpiexec_writes_one_result(tmp_path):
     """`mpiexec -n 2 gdem run`: one output folder (rank 0), the serial files; its series equal a
     one-process run's (there the fused step: the same steps to round-off)."""

@@ -21,8 +21,8 @@ what makes the run bitwise the serial one:
 
 Each step the ghosts' displacements are received from their owners (the nodes of the ghost tets
 that this rank does not own); nothing else crosses ranks inside a step. The per-bond law
-parameters (random fields, regions) and the lumped masses (scaled or not) are taken from the
-global system, never re-drawn.
+parameters (random fields, regions), the tets' materials (``[[bodies]]``) and the lumped masses
+(scaled or not) are taken from the global system, never re-drawn.
 """
 from __future__ import annotations
 
@@ -110,7 +110,8 @@ def particle_domain(system, parts: np.ndarray, rank: int, size: int) -> Domain:
     params = {k: (np.asarray(v)[gb] if np.ndim(v) > 0 else v) for k, v in system.law_parameters.items()}
     unbonded = system.active[gb] == 0
     local = ParticleSystem(sub, system.material, system.law, params, corotational=system.corotational,
-                           failure=system.failure, unbonded=unbonded if unbonded.any() else None)
+                           failure=system.failure, unbonded=unbonded if unbonded.any() else None,
+                           bodies=system.tet_material.take(tets))
     own_tet = parts[tets] == rank
     local.counted_tets = own_tet
     # nodes: local a * Tl + i is global a * T + tets[i]
@@ -155,7 +156,8 @@ def continuum_domain(system, parts: np.ndarray, rank: int, size: int) -> Domain:
     local_tet = np.any(holders == rank, axis=1)
     tets = np.nonzero(local_tet)[0]
     sub, points = _sub_mesh(mesh, tets)
-    local = ContinuumSystem(sub, system.material, corotational=system.corotational)
+    local = ContinuumSystem(sub, system.material, corotational=system.corotational,
+                            bodies=system.tet_material.take(tets))
     local.mass = np.ascontiguousarray(system.mass[points])
     own_tet = parts[tets] == rank
     own_node = owner[points] == rank

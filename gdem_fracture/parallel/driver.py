@@ -248,9 +248,6 @@ def _refuse_unsupported(scenario) -> None:
     if getattr(scenario, "contact", None) is not None:
         raise InputError("[contact] (general contact) does not run on several ranks yet",
                          "run it on one process, or remove [contact]")
-    if getattr(scenario, "bodies", ()):
-        raise InputError("[[bodies]] (tets with their own material) do not run on several ranks yet",
-                         "run it on one process, or remove [[bodies]]")
 
 
 class RankRun:
@@ -283,7 +280,8 @@ class RankRun:
         self._largest, self._violations, self._first_violation = 0.0, 0, 0.0
         integ.counted_mass = np.where(own, d.system.mass, 0.0)
         integ.inv_m = np.where(own, integ.inv_m, 0.0)  # ghosts keep their velocity: their u is received
-        self.fused = fused is not False and d.kind == "particles" and fusable(integ.stages)
+        several = not d.system.tet_material.uniform  # [[bodies]]: the staged step, as in one process
+        self.fused = fused is not False and d.kind == "particles" and not several and fusable(integ.stages)
         if self.fused:  # the serial fused sweep, split around the halo (FusedStepper._run_split)
             from gdem_fracture.kernels.fused import FusedStepper
 
