@@ -67,9 +67,12 @@ def build_notched_plate(
     jitter: float = 0.0,
     optimize: bool = True,
     seed: int = 0,
+    notches: int = 2,
 ) -> TetMesh:
     """Plate with two parallel edge notches (Kalthoff-Winkler's geometry by default: a
-    100 mm x 200 mm plate, two 50 mm notches 50 mm apart from the impacted edge).
+    100 mm x 200 mm plate, two 50 mm notches 50 mm apart from the impacted edge), or with
+    ``notches = 1`` one edge notch on the centre line y = 0 (a single-edge-notched plate: pulled
+    along y its mode-I crack should run straight along x; ``notch_spacing`` is then unused).
 
     x along the notches (the impacted edge is x = 0, the far edge x = ``length``), y along
     the impacted edge (the plate spans -width/2 <= y <= width/2, symmetric about y = 0), z
@@ -95,6 +98,9 @@ def build_notched_plate(
     * ``right`` / ``top`` / ``bottom``: x = length / y = width/2 / y = -width/2;
     * ``front`` / ``back``: z = 0 / z = thickness;
     * ``plate`` (dim 3): all tets.
+
+    With one notch: ``left``, ``impact_edge``, ``right``, ``top``, ``bottom``, ``front``, ``back``,
+    ``notch_faces``, ``notch_tips`` (sorted by z) and ``plate``.
     """
     _positive(length=length, width=width, thickness=thickness, notch_length=notch_length,
               notch_width=notch_width, notch_spacing=notch_spacing, element_size=element_size,
@@ -107,10 +113,15 @@ def build_notched_plate(
     if notch_length >= length:
         raise InputError(f"notch length {notch_length:g} m must be shorter than the plate length {length:g} m",
                          "use notch_length < length")
-    if notch_width >= notch_spacing:
+    if notches not in (1, 2) or isinstance(notches, bool):
+        raise InputError(f"notches must be 1 or 2, got {notches!r}", "set notches = 2 (Kalthoff-Winkler) or 1")
+    if notches == 1 and notch_width >= width:
+        raise InputError(f"notch width {notch_width:g} m must be smaller than the plate width {width:g} m",
+                         "use notch_width < width")
+    if notches == 2 and notch_width >= notch_spacing:
         raise InputError(f"notch width {notch_width:g} m must be smaller than the notch spacing "
                          f"{notch_spacing:g} m (the notches would overlap)", "use notch_width < notch_spacing")
-    if notch_spacing + notch_width >= width:
+    if notches == 2 and notch_spacing + notch_width >= width:
         raise InputError(f"the notches (spacing {notch_spacing:g} m, width {notch_width:g} m) do not fit in "
                          f"the plate width {width:g} m", "use notch_spacing + notch_width < width")
     if element_size > min(length, width):
@@ -125,9 +136,13 @@ def build_notched_plate(
         0.5 * float(notch_spacing)
     yu0, yu1 = s2 - w2, s2 + w2   # upper notch: yu0 < y < yu1
     yl0, yl1 = -s2 - w2, -s2 + w2  # lower notch
-    profile = [(0.0, -W2), (L, -W2), (L, W2), (0.0, W2),
-               (0.0, yu1), (a, yu1), (a, yu0), (0.0, yu0),
-               (0.0, yl1), (a, yl1), (a, yl0), (0.0, yl0)]
+    if notches == 1:
+        yu0, yu1 = -w2, w2
+        profile = [(0.0, -W2), (L, -W2), (L, W2), (0.0, W2), (0.0, yu1), (a, yu1), (a, yu0), (0.0, yu0)]
+    else:
+        profile = [(0.0, -W2), (L, -W2), (L, W2), (0.0, W2),
+                   (0.0, yu1), (a, yu1), (a, yu0), (0.0, yu0),
+                   (0.0, yl1), (a, yl1), (a, yl0), (0.0, yl0)]
     if band_size is not None:
         h_min = float(band_size)
         field = dict(VIn=band_size, VOut=element_size, XMin=a - 0.5 * band_width, XMax=a + 0.5 * band_width,
@@ -152,8 +167,9 @@ def build_notched_plate(
     groups: dict[str, PhysicalGroup] = {}
     left = surf(lambda bb: flat(bb, 0, 0.0))
     groups["left"] = PhysicalGroup("left", 2, left)
-    groups["impact_faces"] = PhysicalGroup("impact_faces", 2, surf(
-        lambda bb: flat(bb, 0, 0.0) and within(bb, 1, yl1, yu0)))
+    if notches == 2:
+        groups["impact_faces"] = PhysicalGroup("impact_faces", 2, surf(
+            lambda bb: flat(bb, 0, 0.0) and within(bb, 1, yl1, yu0)))
     groups["right"] = PhysicalGroup("right", 2, surf(lambda bb: flat(bb, 0, L)))
     groups["top"] = PhysicalGroup("top", 2, surf(lambda bb: flat(bb, 1, W2)))
     groups["bottom"] = PhysicalGroup("bottom", 2, surf(lambda bb: flat(bb, 1, -W2)))
@@ -163,16 +179,29 @@ def build_notched_plate(
     def notch(y0, y1):
         return surf(lambda bb: (flat(bb, 1, y0) or flat(bb, 1, y1)) and within(bb, 0, 0.0, a)
                     or flat(bb, 0, a) and within(bb, 1, y0, y1))
+    x, y = P[:, 0], P[:, 1]
+    x0 = np.abs(x) <= tol
+    tip = np.abs(x - a) <= tol
+    if notches == 1:
+        groups["notch_faces"] = PhysicalGroup("notch_faces", 2, notch(yu0, yu1))
+        groups["impact_edge"] = PhysicalGroup("impact_edge", 0, np.flatnonzero(x0))
+        groups["notch_tips"] = PhysicalGroup("notch_tips", 0, _sort_by(
+            P, np.flatnonzero(tip & (y >= yu0 - tol) & (y <= yu1 + tol)), 2))
+        groups["plate"] = PhysicalGroup("plate", 3, np.arange(raw["tets"].shape[0], dtype=np.int64))
+        src = (f"notched_plate(length={L:g}, width={2 * W2:g}, thickness={thickness:g}, one notch "
+               f"{a:g} x {2 * w2:g}, element_size={element_size:g}, "
+               + (f"band {band_size:g} over {band_width:g}, " if band_size is not None else "")
+               + (f"jitter {jitter:g}, " if jitter > 0 else "") + f"seed {int(seed)}, "
+               + (f"{layers} layers)" if layers else "3-D)"))
+        mesh = _finish(raw, groups, src, internal={})
+        _expect_nonempty(mesh, src)
+        return mesh
     up, lo = notch(yu0, yu1), notch(yl0, yl1)
     groups["notch_upper_faces"] = PhysicalGroup("notch_upper_faces", 2, up)
     groups["notch_lower_faces"] = PhysicalGroup("notch_lower_faces", 2, lo)
     groups["notch_faces"] = PhysicalGroup("notch_faces", 2, np.concatenate([up, lo]))
-
-    x, y = P[:, 0], P[:, 1]
-    x0 = np.abs(x) <= tol
     groups["impact"] = PhysicalGroup("impact", 0, np.flatnonzero(x0 & (y >= yl1 - tol) & (y <= yu0 + tol)))
     groups["impact_edge"] = PhysicalGroup("impact_edge", 0, np.flatnonzero(x0))
-    tip = np.abs(x - a) <= tol
     tu = _sort_by(P, np.flatnonzero(tip & (y >= yu0 - tol) & (y <= yu1 + tol)), 2)
     tl = _sort_by(P, np.flatnonzero(tip & (y >= yl0 - tol) & (y <= yl1 + tol)), 2)
     groups["notch_tip_upper"] = PhysicalGroup("notch_tip_upper", 0, tu)
