@@ -182,19 +182,26 @@ def element_forces(u, f, grad, volume, lam, mu, corotational, energy, stress):
 NO_STRESS = np.zeros((6, 0))  # element_forces' stress argument when no stress is wanted
 
 
+@nb.njit(inline="always", cache=True)
+def _shared_node_tet(u, node_of, t, T, grad, volume, lam, mu):
+    """``tet_kernel`` (small strain) of tet t, its corners' displacements read through ``node_of``
+    (corner a*T + t -> node of u)."""
+    n0 = node_of[t]; n1 = node_of[T + t]; n2 = node_of[2 * T + t]; n3 = node_of[3 * T + t]
+    return tet_kernel(u[0, n0], u[1, n0], u[2, n0], u[0, n1], u[1, n1], u[2, n1], u[0, n2], u[1, n2], u[2, n2],
+                      u[0, n3], u[1, n3], u[2, n3], grad[0, t], grad[1, t], grad[2, t], grad[3, t], grad[4, t],
+                      grad[5, t], grad[6, t], grad[7, t], grad[8, t], volume[t], lam, mu, False)
+
+
 @nb.njit(parallel=True, cache=True, error_model="numpy")
 def subset_stresses(u, node_of, tets, grad, volume, lam, mu, stress):
     """stress[:, t] = the small-strain stress of each tet t in ``tets`` (xx, yy, zz, yz, xz, xy),
-    its corners' displacements read through ``node_of`` (corner a*T + t -> node of u): the
-    adaptive mode's insertion check needs the stresses of the tets next to its candidate faces
-    only, the forces coming from the assembled stiffness."""
+    its corners' displacements read through ``node_of``: the adaptive mode's insertion check needs
+    the stresses of the tets next to its candidate faces only, the forces coming from the
+    assembled stiffness."""
     T = volume.shape[0]
     for k in nb.prange(tets.shape[0]):
         t = tets[k]
-        n0 = node_of[t]; n1 = node_of[T + t]; n2 = node_of[2 * T + t]; n3 = node_of[3 * T + t]
-        r = tet_kernel(u[0, n0], u[1, n0], u[2, n0], u[0, n1], u[1, n1], u[2, n1], u[0, n2], u[1, n2], u[2, n2],
-                       u[0, n3], u[1, n3], u[2, n3], grad[0, t], grad[1, t], grad[2, t], grad[3, t], grad[4, t],
-                       grad[5, t], grad[6, t], grad[7, t], grad[8, t], volume[t], lam, mu, False)
+        r = _shared_node_tet(u, node_of, t, T, grad, volume, lam, mu)
         stress[0, t] = r[13]; stress[1, t] = r[14]; stress[2, t] = r[15]
         stress[3, t] = r[16]; stress[4, t] = r[17]; stress[5, t] = r[18]
 
@@ -207,10 +214,7 @@ def subset_corner_forces(u, node_of, tets, grad, volume, lam, mu, f_corner):
     T = volume.shape[0]
     for k in nb.prange(tets.shape[0]):
         t = tets[k]
-        n0 = node_of[t]; n1 = node_of[T + t]; n2 = node_of[2 * T + t]; n3 = node_of[3 * T + t]
-        r = tet_kernel(u[0, n0], u[1, n0], u[2, n0], u[0, n1], u[1, n1], u[2, n1], u[0, n2], u[1, n2], u[2, n2],
-                       u[0, n3], u[1, n3], u[2, n3], grad[0, t], grad[1, t], grad[2, t], grad[3, t], grad[4, t],
-                       grad[5, t], grad[6, t], grad[7, t], grad[8, t], volume[t], lam, mu, False)
+        r = _shared_node_tet(u, node_of, t, T, grad, volume, lam, mu)
         for a in range(4):
             f_corner[0, a * T + t] = r[3 * a]
             f_corner[1, a * T + t] = r[3 * a + 1]

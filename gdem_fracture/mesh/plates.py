@@ -187,30 +187,23 @@ def build_notched_plate(
         groups["impact_edge"] = PhysicalGroup("impact_edge", 0, np.flatnonzero(x0))
         groups["notch_tips"] = PhysicalGroup("notch_tips", 0, _sort_by(
             P, np.flatnonzero(tip & (y >= yu0 - tol) & (y <= yu1 + tol)), 2))
-        groups["plate"] = PhysicalGroup("plate", 3, np.arange(raw["tets"].shape[0], dtype=np.int64))
-        src = (f"notched_plate(length={L:g}, width={2 * W2:g}, thickness={thickness:g}, one notch "
-               f"{a:g} x {2 * w2:g}, element_size={element_size:g}, "
-               + (f"band {band_size:g} over {band_width:g}, " if band_size is not None else "")
-               + (f"jitter {jitter:g}, " if jitter > 0 else "") + f"seed {int(seed)}, "
-               + (f"{layers} layers)" if layers else "3-D)"))
-        mesh = _finish(raw, groups, src, internal={})
-        _expect_nonempty(mesh, src)
-        return mesh
-    up, lo = notch(yu0, yu1), notch(yl0, yl1)
-    groups["notch_upper_faces"] = PhysicalGroup("notch_upper_faces", 2, up)
-    groups["notch_lower_faces"] = PhysicalGroup("notch_lower_faces", 2, lo)
-    groups["notch_faces"] = PhysicalGroup("notch_faces", 2, np.concatenate([up, lo]))
-    groups["impact"] = PhysicalGroup("impact", 0, np.flatnonzero(x0 & (y >= yl1 - tol) & (y <= yu0 + tol)))
-    groups["impact_edge"] = PhysicalGroup("impact_edge", 0, np.flatnonzero(x0))
-    tu = _sort_by(P, np.flatnonzero(tip & (y >= yu0 - tol) & (y <= yu1 + tol)), 2)
-    tl = _sort_by(P, np.flatnonzero(tip & (y >= yl0 - tol) & (y <= yl1 + tol)), 2)
-    groups["notch_tip_upper"] = PhysicalGroup("notch_tip_upper", 0, tu)
-    groups["notch_tip_lower"] = PhysicalGroup("notch_tip_lower", 0, tl)
-    groups["notch_tips"] = PhysicalGroup("notch_tips", 0, np.concatenate([tu, tl]))
+    else:
+        up, lo = notch(yu0, yu1), notch(yl0, yl1)
+        groups["notch_upper_faces"] = PhysicalGroup("notch_upper_faces", 2, up)
+        groups["notch_lower_faces"] = PhysicalGroup("notch_lower_faces", 2, lo)
+        groups["notch_faces"] = PhysicalGroup("notch_faces", 2, np.concatenate([up, lo]))
+        groups["impact"] = PhysicalGroup("impact", 0, np.flatnonzero(x0 & (y >= yl1 - tol) & (y <= yu0 + tol)))
+        groups["impact_edge"] = PhysicalGroup("impact_edge", 0, np.flatnonzero(x0))
+        tu = _sort_by(P, np.flatnonzero(tip & (y >= yu0 - tol) & (y <= yu1 + tol)), 2)
+        tl = _sort_by(P, np.flatnonzero(tip & (y >= yl0 - tol) & (y <= yl1 + tol)), 2)
+        groups["notch_tip_upper"] = PhysicalGroup("notch_tip_upper", 0, tu)
+        groups["notch_tip_lower"] = PhysicalGroup("notch_tip_lower", 0, tl)
+        groups["notch_tips"] = PhysicalGroup("notch_tips", 0, np.concatenate([tu, tl]))
     groups["plate"] = PhysicalGroup("plate", 3, np.arange(raw["tets"].shape[0], dtype=np.int64))
 
-    src = (f"notched_plate(length={L:g}, width={2 * W2:g}, thickness={thickness:g}, notches "
-           f"{a:g} x {2 * w2:g} at +-{s2:g}, element_size={element_size:g}, "
+    notch_text = f"one notch {a:g} x {2 * w2:g}" if notches == 1 else f"notches {a:g} x {2 * w2:g} at +-{s2:g}"
+    src = (f"notched_plate(length={L:g}, width={2 * W2:g}, thickness={thickness:g}, {notch_text}, "
+           f"element_size={element_size:g}, "
            + (f"band {band_size:g} over {band_width:g}, " if band_size is not None else "")
            + (f"jitter {jitter:g}, " if jitter > 0 else "") + f"seed {int(seed)}, "
            + (f"{layers} layers)" if layers else "3-D)"))
