@@ -92,7 +92,9 @@ def test_the_coarse_petersson_beam_cracks_up_its_ligament_in_adaptive_mode(tmp_p
     a = s["adaptive"]
     assert a["inserted_faces"] >= 3 and a["node_splits"] >= 3 and a["candidate_faces"] >= 1
     assert s["energy_balance_error"] < 5e-3
-    assert s["dt_stable"] > 4.6e-7  # the continuum and its faces' bound beta^2 K (the particle version: 4.6e-7 s)
+    # the tets' step (8.1e-7 s) shortened by the faces' bound, beta^2 K in shear on both sides of
+    # every face that may crack (stable_dt._bond_row_sums): 3.97e-7 s; the particle version: 4.6e-7 s
+    assert 3.5e-7 < s["dt_stable"] < 8.1e-7
     with h5py.File(out / "results.h5") as f:
         y = f["insertions/y"][...]
         t = f["insertions/time"][...]
@@ -137,7 +139,8 @@ def test_bonded_faces_are_refused_in_particle_mode_and_with_an_extrinsic_law(tmp
 def test_the_rod_in_adaptive_mode_with_no_face_at_its_strength_is_the_continuum(tmp_path, extrinsic):
     """The thesis rod (its pulse never reaches the extrinsic law's strength; or its own linear
     elastic law, which never fails: `--set model.kind=adaptive`) in adaptive mode, at the
-    continuum's step: every series equals the continuum run's to round-off (no face is inserted,
+    continuum's step (with the extrinsic law: the shorter step of its faces' bound, for both
+    runs): every series equals the continuum run's to round-off (no face is inserted,
     the shared-node mesh is the continuum's)."""
     import dataclasses
 
@@ -147,12 +150,13 @@ def test_the_rod_in_adaptive_mode_with_no_face_at_its_strength_is_the_continuum(
                                   {"time.end": 1.0e-4, "output.plots": False, "output.field_interval": 5.0e-5})
     cont = rod.replace(model=dataclasses.replace(rod.scene.model, kind="continuum"))
     dt = cont.check()["dt"]
+    law = gf.Bond("camacho_ortiz", {"sigma_c": 1.0e9, "G_c": 1.0e6, "beta": 1.0, "penalty": 1.0e13})
+    if extrinsic:  # the step the faces' bound allows (both sides of every face that may crack), if shorter
+        dt = min(dt, rod.replace(model=dataclasses.replace(rod.scene.model, kind="adaptive"), bond=law).check()["dt"])
     time = dataclasses.replace(rod.scene.time, dt=dt)
     a = cont.replace(time=time).run(out=tmp_path / "continuum", progress=False)
     if extrinsic:
-        adaptive = rod.replace(model=dataclasses.replace(rod.scene.model, kind="adaptive"),
-                               bond=gf.Bond("camacho_ortiz", {"sigma_c": 1.0e9, "G_c": 1.0e6, "beta": 1.0,
-                                                              "penalty": 1.0e13}), time=time)
+        adaptive = rod.replace(model=dataclasses.replace(rod.scene.model, kind="adaptive"), bond=law, time=time)
     else:
         adaptive = gf.Simulation.from_toml(ROOT / "scenarios" / "thesis_rod_longitudinal.toml",
                                            {"time.end": 1.0e-4, "output.plots": False, "model.kind": "adaptive",
