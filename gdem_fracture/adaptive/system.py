@@ -16,8 +16,8 @@ unchanged, and the new faces hold no energy at zero opening.
 In small strain the tets act through the assembled stiffness (f = -K u, the continuum mode's
 product, in 3x3 node blocks), rebuilt at every split (``kernels.continuum.bsr_structure_of``);
 the check's stresses and the front's corner forces are computed for the tets that need them
-alone (``tet_element.subset_stresses``, ``subset_corner_forces``), so a step costs about what
-the continuum's does plus the inserted faces. Co-rotated tets take the element kernel on the
+alone (``tet_element.subset_stresses``, ``subset_corner_forces``). Measured on the 1 mm DCB
+before its crack grows: 216 us a step against the continuum's 146 us (one thread). Co-rotated tets take the element kernel on the
 exploded corners (gather, element forces with every stress, scatter).
 
 The node count grows at splits: ``n_nodes`` is the current count; ``new_parent`` lists, for the
@@ -84,7 +84,9 @@ class AdaptiveSystem:
         self.assembled = not self.corotational
         self._bsr = None
         self._rebuild_scatter()
-        self._u_exp = np.zeros((3, 4 * T))
+        # the exploded corners: u for the element path only; f also in small strain (the front's
+        # corner forces are written into it)
+        self._u_exp = None if self.assembled else np.zeros((3, 4 * T))
         self._f_exp = np.zeros((3, 4 * T))
         self._energy = np.zeros(T)
         self._no_energy = np.zeros(0)
