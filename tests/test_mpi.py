@@ -1,7 +1,8 @@
 """The same run on 1 and 2 MPI ranks (gdem_fracture.parallel): u and v bitwise equal at every
 recorded step (particles, fused and staged step, with and without deletions across the cut, and
-the fused ranks bitwise the one-process fused run; continuum, co-rotated and small strain),
-energies to round-off, each deletion logged once; `mpiexec -n 2 gdem run` writes
+the fused ranks bitwise the one-process fused run; continuum, co-rotated and small strain;
+adaptive, cracks inserted and vertices split on both sides of the cut, against the one-process
+run, and resumed bitwise after a kill), energies to round-off, each deletion logged once; `mpiexec -n 2 gdem run` writes
 one result, its sections, gauges and reactions bitwise a one-process run's from only the nodes the
 recorders read (a user recorder that does not say: the whole state); a rank that dies takes the
 run down (no hang).
@@ -40,14 +41,17 @@ def _ranks(tmp_path, n: int, scenario, *extra) -> dict:
     out = tmp_path / f"ranks{n}.npz"
     p = _mpi(n, sys.executable, str(CASE), str(scenario), str(out), *extra)
     assert p.returncode == 0, p.stderr[-3000:]
-    return dict(np.load(out))
+    data = dict(np.load(out))
+    for name in ("u", "v"):  # the output steps' arrays, in order
+        data[name] = [data.pop(f"{name}_{k}") for k in range(int(data["n_out"]))]
+    return data
 
 
 def _compare(tmp_path, scenario, *extra) -> tuple[dict, dict]:
     one, two = _ranks(tmp_path, 1, scenario, *extra), _ranks(tmp_path, 2, scenario, *extra)
-    assert one["u"].shape[0] >= 5 and one["steps"] == two["steps"]
-    assert np.abs(one["v"]).max() > 0.0  # something moved
-    for k in range(one["u"].shape[0]):  # every recorded step
+    assert len(one["u"]) >= 5 and one["steps"] == two["steps"]
+    assert max(np.abs(v).max() for v in one["v"]) > 0.0  # something moved
+    for k in range(len(one["u"])):  # every recorded step
         assert np.array_equal(one["u"][k], two["u"][k]), f"u differs at output {k}"
         assert np.array_equal(one["v"][k], two["v"][k]), f"v differs at output {k}"
     e1, e2 = one["energies"], two["energies"]
@@ -85,7 +89,7 @@ def test_fused_ranks_are_bitwise_the_one_process_fused_run(tmp_path):
     tractions, velocities = resolve_loads(system, scene.loads)
     integ = ExplicitIntegrator(system, tractions, velocities, choose_time_step(scene, system)[0])
     assert integ._fused is not None
-    for k in range(two["u"].shape[0]):
+    for k in range(len(two["u"])):
         integ.advance_to((k + 1) * scene.time.output_interval)
         assert np.array_equal(integ.state.u, two["u"][k]), f"u differs at output {k}"
         assert np.array_equal(integ.state.v, two["v"][k]), f"v differs at output {k}"
@@ -162,13 +166,63 @@ def test_bodies_of_two_materials_on_two_ranks_are_bitwise_one_rank(tmp_path, kin
     assert not system.tet_material.uniform
     tractions, velocities = resolve_loads(system, scene.loads)
     integ = ExplicitIntegrator(system, tractions, velocities, choose_time_step(scene, system)[0])
-    for k in range(two["u"].shape[0]):
+    for k in range(len(two["u"])):
         integ.advance_to((k + 1) * scene.time.output_interval)
         assert np.array_equal(integ.state.u, two["u"][k]), f"u differs at output {k}"
         assert np.array_equal(integ.state.v, two["v"][k]), f"v differs at output {k}"
     assert integ.state.step == two["steps"]
     stiff = system.reference[2] < 0.42
     assert np.abs(integ.state.v[:, stiff]).max() > 0.0  # the pulse went into the stiff body
+
+
+PLATE = ROOT / "scenarios" / "notched_plate_tension_adaptive.toml"
+# the notched plate, coarse (3318 tets) and pulled ten times faster: the first faces reach their
+# strength at 7e-5 s, 202 are inserted by 2e-4 s (4 cracks), the node count grows by a sixth
+PLATE_FAST = ("mesh.element_size=0.003", "output.plots=false", "loads.0.time_function.value=1.0",
+              "loads.1.time_function.value=1.0", "time.end=2e-4", "time.output_interval=1e-5")
+
+
+def _one_process(scene):
+    """The one-process run of ``scene`` (mass scaling and step as ``gdem run`` takes them)."""
+    from gdem_fracture.integrator import ExplicitIntegrator
+    from gdem_fracture.loads.nodal import resolve_loads
+    from gdem_fracture.model_builder import build_model
+    from gdem_fracture.run import choose_time_step
+    from gdem_fracture.stable_dt import mass_scaling
+
+    system = build_model(scene).system
+    tractions, velocities = resolve_loads(system, scene.loads)
+    if scene.time.mass_scaling_dt:
+        mass_scaling(system, scene.time.mass_scaling_dt, scene.time.safety_factor)
+    return system, ExplicitIntegrator(system, tractions, velocities, choose_time_step(scene, system)[0])
+
+
+def test_adaptive_cracks_on_two_ranks_are_bitwise_one_process(tmp_path):
+    """The adaptive mode on 2 METIS ranks: faces inserted and vertices split on both sides of the
+    cut, every rank rebuilding its piece after each split; u and v bitwise the one-process run's
+    at every recorded step (the node count growing alike), the same insertions in the same order,
+    energies to round-off."""
+    import gdem_fracture as gf
+
+    two = _ranks(tmp_path, 2, PLATE, *PLATE_FAST)
+    assert two["halo"].min() > 0
+    scene = gf.Simulation.from_toml(PLATE, list(PLATE_FAST)).scene
+    system, integ = _one_process(scene)
+    n0 = system.n_nodes
+    for k in range(len(two["u"])):
+        integ.advance_to((k + 1) * scene.time.output_interval)
+        assert integ.state.u.shape == two["u"][k].shape, f"node count differs at output {k}"
+        assert np.array_equal(integ.state.u, two["u"][k]), f"u differs at output {k}"
+        assert np.array_equal(integ.state.v, two["v"][k]), f"v differs at output {k}"
+        led, e2 = integ.measure(), two["energies"][k]
+        e1 = [led.kinetic, led.tet_strain, led.bond, led.dissipated, led.external_work, led.residual, led.inserted]
+        assert np.allclose(e2, e1, rtol=0, atol=1e-12 * max(map(abs, e1))), f"energies differ at output {k}"
+    assert integ.state.step == two["steps"] and system.n_nodes > 1.1 * n0
+    ins = np.array(system.insertions, dtype=float)
+    np.testing.assert_array_equal(two["insertions"], ins)  # the same faces, times, tractions, in order
+    parts = two["parts"]
+    across = parts[ins[:, 5].astype(int)] != parts[ins[:, 6].astype(int)]
+    assert ins.shape[0] >= 100 and across.sum() >= 1, (ins.shape, across.sum())
 
 
 def test_gdem_run_under_mpiexec_writes_one_result(tmp_path):
@@ -386,6 +440,82 @@ def test_a_killed_two_rank_run_resumes_bitwise(tmp_path):
     a, b = gf.Results.open(tmp_path / "whole"), gf.Results.open(out)
     _same_run(a, b)
     assert b.summary["resumed"] and b.summary["n_bonds_deleted"] == a.summary["n_bonds_deleted"] >= 5
+
+
+def test_an_adaptive_run_on_two_ranks_writes_the_one_process_result_and_resumes_bitwise(tmp_path):
+    """`mpiexec -n 2 gdem run` of the cracking plate: the insertion log, the fields (on the exploded
+    corners) and the recorded series are the one-process run's (series to round-off); killed while
+    its cracks grow and resumed, every series and the last fields are the uninterrupted run's bit
+    for bit, the insertions too."""
+    import gdem_fracture as gf
+
+    gdem = str(Path(sys.executable).parent / "gdem")
+    opts = ["--no-progress", *_sets(PLATE_FAST), "--set", "output.field_interval=5e-5", "--set",
+            "time.output_interval=5e-6", "--set", "output.checkpoint_interval=1e-6"]
+    whole = subprocess.run(_gdem_mpi(2, "run", str(PLATE), "--out", str(tmp_path / "whole"), *opts),
+                           capture_output=True, text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert whole.returncode == 0, whole.stderr[-3000:]
+    one = subprocess.run([gdem, "run", str(PLATE), "--out", str(tmp_path / "one"), *opts], capture_output=True,
+                         text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert one.returncode == 0, one.stderr[-3000:]
+    a, s = gf.Results.open(tmp_path / "whole"), gf.Results.open(tmp_path / "one")
+    assert a.summary["ranks"] == 2 and a.summary["adaptive"]["inserted_faces"] == s.summary["adaptive"]["inserted_faces"] >= 100
+    import h5py
+
+    def insertions(path):
+        with h5py.File(path / "results.h5", "r") as f:
+            return {k: f["insertions"][k][()] for k in f["insertions"]}
+
+    ia, i1 = insertions(tmp_path / "whole"), insertions(tmp_path / "one")
+    for k in i1:
+        np.testing.assert_array_equal(ia[k], i1[k], err_msg=k)
+    np.testing.assert_array_equal(a.fields(-1).displacement, s.fields(-1).displacement)
+    np.testing.assert_array_equal(a.fields(-1).velocity, s.fields(-1).velocity)
+    for name in ("kinetic", "tet_strain", "bond", "dissipated", "external_work"):
+        x, y = s.series[name], a.series[name]
+        assert np.abs(y - x).max() <= 1e-12 * np.abs(x).max(), name
+
+    out = tmp_path / "killed"
+    p = subprocess.Popen(_gdem_mpi(2, "run", str(PLATE), "--out", str(out), *opts), stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, env=ENV, cwd=ROOT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and p.poll() is None:
+            if (out / "checkpoint.h5").exists():
+                try:
+                    with h5py.File(out / "checkpoint.h5", "r", locking=False) as f:
+                        t = float(f.attrs["time"])
+                except OSError:
+                    t = 0.0
+                if t >= 1.2e-4:  # the cracks growing: about 50 faces inserted of the 202
+                    os.killpg(p.pid, signal.SIGKILL)
+                    break
+            time.sleep(0.02)
+        p.wait(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode != 0, "the run finished before it was killed: nothing was tested"
+    r = subprocess.run(_gdem_mpi(2, "run", "--resume", str(out), "--no-progress"), capture_output=True, text=True,
+                       env=ENV, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    b = gf.Results.open(out)
+    _same_run(a, b)
+    assert b.summary["resumed"] and b.summary["adaptive"] == a.summary["adaptive"]
+    ib = insertions(out)
+    for k in ia:
+        np.testing.assert_array_equal(ib[k], ia[k], err_msg=k)
+
+
+def test_co_rotated_adaptive_tets_on_ranks_are_refused_with_one_line(tmp_path):
+    path = tmp_path / "corotated_plate.toml"
+    text = PLATE.read_text()
+    assert 'kinematics = "small_strain"' in text
+    path.write_text(text.replace('kinematics = "small_strain"', 'kinematics = "corotational"'))
+    r = subprocess.run(_gdem_mpi(2, "run", str(path), "--out", str(tmp_path / "out"), "--no-progress",
+                                 *_sets(PLATE_FAST)), capture_output=True, text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert r.returncode == 2, r.stderr[-3000:]
+    assert "co-rotated adaptive tets do not run on several ranks" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_a_resume_on_another_number_of_ranks_is_refused(tmp_path):

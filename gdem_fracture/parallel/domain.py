@@ -39,7 +39,7 @@ class Domain:
 
     rank: int
     size: int
-    kind: str  # "particles" | "continuum"
+    kind: str  # "particles" | "continuum" | "adaptive"
     tets: np.ndarray  # (Tl,) global ids of the local tets, ascending
     own_tet: np.ndarray  # (Tl,) bool: tets of this part
     node: np.ndarray  # (Nl,) global node of each local node
@@ -68,7 +68,7 @@ def _sub_mesh(mesh: TetMesh, tets: np.ndarray) -> tuple[TetMesh, np.ndarray]:
                    source=f"{mesh.source} (part)"), points
 
 
-def _peers(owner: np.ndarray, needed_by: np.ndarray, nodes: np.ndarray, rank: int, local_of) -> tuple[list, list]:
+def peers(owner: np.ndarray, needed_by: np.ndarray, nodes: np.ndarray, rank: int, local_of) -> tuple[list, list]:
     """Exchange lists from (node, rank that needs it) pairs: recv from each owner the nodes this
     rank needs and does not own, send to each rank the own nodes it needs; both sorted by global
     node id (so each pair of lists matches element by element)."""
@@ -135,7 +135,7 @@ def particle_domain(system, parts: np.ndarray, rank: int, size: int) -> Domain:
         def __getitem__(self, n):
             return owner_of_node(np.asarray(n))
 
-    recv, send = _peers(_Owner(), needed_by, nodes, rank, lambda n: g2l[n])
+    recv, send = peers(_Owner(), needed_by, nodes, rank, lambda n: g2l[n])
     return Domain(rank=rank, size=size, kind="particles", tets=tets, own_tet=own_tet, node=node, own_node=own_node,
                   recv=recv, send=send, system=local, bonds=gb)
 
@@ -167,7 +167,7 @@ def continuum_domain(system, parts: np.ndarray, rank: int, size: int) -> Domain:
     # node n of tet t is needed by every holder of t
     nodes = np.repeat(cells, 5, axis=0).reshape(T, 5, 4)  # (T, 5 holders, 4 nodes)
     needed_by = np.broadcast_to(holders[:, :, None], nodes.shape)
-    recv, send = _peers(owner, needed_by.ravel(), nodes.ravel(), rank, lambda n: g2l[n])
+    recv, send = peers(owner, needed_by.ravel(), nodes.ravel(), rank, lambda n: g2l[n])
     return Domain(rank=rank, size=size, kind="continuum", tets=tets, own_tet=own_tet, node=points,
                   own_node=own_node, recv=recv, send=send, system=local)
 
@@ -178,14 +178,21 @@ def build_domain(system, parts: np.ndarray, rank: int, size: int) -> Domain:
         return particle_domain(system, parts, rank, size)
     if system.kind == "continuum":
         return continuum_domain(system, parts, rank, size)
-    raise NotImplementedError(f"{system.kind} mode does not run on several ranks yet (particles and continuum do)")
+    if system.kind == "adaptive":
+        from gdem_fracture.parallel.adaptive_piece import AdaptivePiece
+
+        return AdaptivePiece(system, parts, rank, size).domain
+    raise NotImplementedError(f"{system.kind} mode does not run on several ranks")
 
 
 # ---------------------------------------------------------------- checkpoints
 def own_history(domain: Domain) -> dict:
     """What this rank contributes to the global system's history (a checkpoint): per bond the law
     state and the active flag of the bonds whose owner tet it owns (global bond ids), per tet the
-    bond and contact coefficients of its own tets (global tet ids). Empty for the continuum."""
+    bond and contact coefficients of its own tets (global tet ids); adaptive: the law state of the
+    inserted faces it owns. Empty for the continuum."""
+    if domain.kind == "adaptive":
+        return domain.system.own_history()
     if domain.kind != "particles":
         return {}
     sy = domain.system
@@ -202,10 +209,14 @@ def own_history(domain: Domain) -> dict:
 
 
 def global_history(system, pieces: list[dict]) -> dict:
-    """The global system's history from every rank's ``own_history`` (each bond and tet once)."""
+    """The global system's history from every rank's ``own_history`` (each bond and tet once; the
+    adaptive mode's topology is every rank's, its faces' law state from their owners)."""
     h = {k: np.array(v, copy=True) for k, v in system.history().items()}
     for p in pieces:
         if not p:
+            continue
+        if "faces" in p:
+            h["law_state"][:, :, p["faces"]] = p["law_state"]
             continue
         h["active"][p["bonds"]] = p["active"]
         h["bond_coef"][:, p["tets"]] = p["bond_coef"]

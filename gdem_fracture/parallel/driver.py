@@ -53,19 +53,23 @@ class HaloExchange:
 
     def __init__(self, comm, domain: Domain):
         self.comm = comm
-        self.recv = [(q, idx, np.empty((3, idx.size))) for q, idx in domain.recv]
-        self.send = [(q, idx, np.empty((3, idx.size))) for q, idx in domain.send]
-        self.bytes_per_exchange = sum(b.nbytes for _, _, b in self.recv)
         self.n_exchanges = 0
         self.wait_s = 0.0  # time spent in the wait for the messages (s, summed)
-        self._rows = domain.node.size // 4 if domain.kind == "particles" else None  # T: node a*T + t
-        self._own_tet = domain.own_tet
-        self._layouts: dict = {}
         self._reqs: list = []
         from mpi4py import MPI
 
         self._waitall = MPI.Request.Waitall
         self._testall = MPI.Request.Testall
+        self.replan(domain)
+
+    def replan(self, domain: Domain) -> None:
+        """Take ``domain``'s exchange lists (again: the adaptive mode's change at a split)."""
+        self.recv = [(q, idx, np.empty((3, idx.size))) for q, idx in domain.recv]
+        self.send = [(q, idx, np.empty((3, idx.size))) for q, idx in domain.send]
+        self.bytes_per_exchange = sum(b.nbytes for _, _, b in self.recv)
+        self._rows = domain.node.size // 4 if domain.kind == "particles" else None  # T: node a*T + t
+        self._own_tet = domain.own_tet
+        self._layouts: dict = {}
 
     def _layout(self, S):
         """The (recv, send) node indices in a layout of row length S (None: the mesh's own)."""
@@ -239,9 +243,12 @@ def _refuse_unsupported(scenario) -> None:
     from gdem_fracture.errors import InputError
 
     m = scenario.model
-    if m.kind not in ("particles", "continuum"):
-        raise InputError(f"[model] kind = \"{m.kind}\" does not run on several ranks yet (particles and continuum do)",
-                         "run it on one process, or use kind \"particles\" or \"continuum\"")
+    if m.kind not in ("particles", "continuum", "adaptive"):
+        raise InputError(f"[model] kind = \"{m.kind}\" does not run on several ranks",
+                         "run it on one process, or use kind \"particles\", \"continuum\" or \"adaptive\"")
+    if m.kind == "adaptive" and m.kinematics != "small_strain":
+        raise InputError("co-rotated adaptive tets do not run on several ranks yet (kinematics = \"small_strain\" "
+                         "does)", "run it on one process, or set [model] kinematics = \"small_strain\"")
     if m.local_damping or m.stiffness_damping or m.kinetic_damping:
         raise InputError("local, stiffness-proportional and kinetic damping do not run on several ranks yet "
                          "(mass-proportional [model] damping does)", "run it on one process, or use [model] damping")
@@ -280,6 +287,8 @@ class RankRun:
         self._largest, self._violations, self._first_violation = 0.0, 0, 0.0
         integ.counted_mass = np.where(own, d.system.mass, 0.0)
         integ.inv_m = np.where(own, integ.inv_m, 0.0)  # ghosts keep their velocity: their u is received
+        if d.kind == "adaptive":  # its piece inserts and splits with the other ranks (collective)
+            d.system.bind(comm, self.halo, integ)
         several = not d.system.tet_material.uniform  # [[bodies]]: the staged step, as in one process
         self.fused = fused is not False and d.kind == "particles" and not several and fusable(integ.stages)
         if self.fused:  # the serial fused sweep, split around the halo (FusedStepper._run_split)
@@ -387,10 +396,17 @@ class RankRun:
         """(u, v) (and f) of every global node, (3, N) each (new arrays), on rank 0 (None
         elsewhere), each node's values from the rank that owns it. Collective."""
         names = ("u", "v", "f") if with_forces else ("u", "v")
-        if names not in self._full_gathers:  # every rank builds it at the same call: collective
-            self._full_gathers[names] = self.node_gather({n: None for n in names})
-        out = self._full_gathers[names].gather(self._arrays())
+        built = self._full_gathers.get(names)
+        if built is None or built[0] != self.version:  # every rank builds it at the same call: collective
+            self._full_gathers[names] = built = (self.version, self.node_gather({n: None for n in names}))
+        out = built[1].gather(self._arrays())
         return None if out is None else tuple(out[n] for n in names)
+
+    @property
+    def version(self) -> int:
+        """The node numbering's version: the same on every rank, +1 at each adaptive split (a
+        :class:`NodeGather` built before it is out of date)."""
+        return getattr(self.domain.system, "version", 0)
 
     def node_gather(self, nodes: dict) -> NodeGather:
         """A :class:`NodeGather` of this rank's state: ``nodes`` {"u", "v", "f": the global nodes
@@ -437,8 +453,11 @@ class RankRun:
         self.global_system.restore_history(data["history"])
         restore_domain_history(d, data["history"])
         s = integ.state
-        for name, arr in (("u", s.u), ("v", s.v), ("f", s.f)):
-            arr[...] = data[name][:, d.node]
+        if d.kind == "adaptive":  # the checkpoint's topology: the piece rebuilt on it
+            d.system.adopt(data["u"], data["v"], data["f"])
+        else:
+            for name, arr in (("u", s.u), ("v", s.v), ("f", s.f)):
+                arr[...] = data[name][:, d.node]
         s.time, s.step = float(data["time"]), int(data["step"])
         vec = par["ledgers"][self.rank]
         k = len(LEDGER_SCALARS)

@@ -25,7 +25,8 @@ the global bond history), plus each rank's own ledger and the partition (``paral
 
 Each rank takes the step a one-process run would (the fused sweep where the scene's stages allow,
 split around the halo exchange). Not yet on several ranks: local/stiffness/kinetic damping,
-general contact, the adaptive mode (each refused with one line).
+general contact, co-rotated adaptive tets (each refused with one line). The adaptive mode's gathers
+follow its node count (``RankRun.version``: rebuilt at the first output step after a split).
 """
 from __future__ import annotations
 
@@ -216,7 +217,8 @@ class DistributedRun(Run):
         wanted = None
         if self.rank == 0:
             wanted = nodes_read_by([self.sections, *self.series_recorders], self.system)
-        wanted = self.comm.bcast(wanted, root=0)
+        wanted = self._wanted = self.comm.bcast(wanted, root=0)
+        self._record_version = self.rank_run.version
         n = self.system.n_nodes
         self.full_state_bytes = len(STATE_ARRAYS) * 3 * 8 * n  # u, v, f of every node (the values)
         self.record_gather, self._record_out = None, None
@@ -237,6 +239,12 @@ class DistributedRun(Run):
         a field snapshot); rank 0 records them."""
         rr = self.rank_run
         led = rr.ledger()
+        if self.record_gather is not None and self._record_version != rr.version:  # an adaptive split
+            self._record_version = rr.version
+            self.record_gather = rr.node_gather(self._wanted)
+            if self.rank == 0:
+                n = self.system.n_nodes
+                self._record_out = {name: np.full((3, n), np.nan) for name in self.record_gather.names}
         if full or self.record_gather is None:
             state = rr.gather_state(with_forces=True)
         else:

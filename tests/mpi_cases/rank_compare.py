@@ -1,6 +1,6 @@
 """Run a scenario on the ranks of MPI.COMM_WORLD with gdem_fracture.parallel.driver.RankRun and
-save, on rank 0, every output step's gathered u and v, the summed ledger and the deletion log
-(an .npz), for tests/test_mpi.py to compare runs on 1 and 2 ranks.
+save, on rank 0, every output step's gathered u and v (u_K, v_K), the summed ledger, the
+deletion log, the parts and an adaptive run's insertion log (an .npz), for tests/test_mpi.py to compare runs on 1 and 2 ranks.
 
     mpiexec -n 2 python tests/mpi_cases/rank_compare.py SCENARIO OUT.npz [--slab=AXIS:X] [--staged] [K=V ...]
 
@@ -37,9 +37,13 @@ for k in range(1, n_out + 1):
     if comm.Get_rank() == 0:
         us.append(state[0])
         vs.append(state[1])
-        energies.append([led.kinetic, led.tet_strain, led.bond, led.dissipated, led.external_work, led.residual])
+        energies.append([led.kinetic, led.tet_strain, led.bond, led.dissipated, led.external_work, led.residual,
+                         led.inserted])
 rows = run.deletions()
 if comm.Get_rank() == 0:
-    np.savez(out, u=np.array(us), v=np.array(vs), energies=np.array(energies),
+    # one array per output step (an adaptive run's node count grows at its splits)
+    steps = {f"u_{k}": u for k, u in enumerate(us)} | {f"v_{k}": v for k, v in enumerate(vs)}
+    np.savez(out, n_out=len(us), energies=np.array(energies), **steps,
              deletions=np.array(rows, dtype=float).reshape(-1, 12), steps=run.integ.state.step,
-             halo=np.array(run.halo_bytes_per_step), fused=run.fused)
+             halo=np.array(run.halo_bytes_per_step), fused=run.fused, parts=run.parts,
+             insertions=np.array(getattr(run.global_system, "insertions", []), dtype=float).reshape(-1, 12))
