@@ -547,8 +547,9 @@ class Results:
             reference = {k: f["reference"][k][()] for k in f["reference"]} if "reference" in f else {}
             deletions = {k: f["deletions"][k][()] for k in f["deletions"]} if "deletions" in f else {}
             attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
-        snapshots = sorted(p.relative_to(folder).as_posix() for p in (folder / "fields").glob("*.h5")) \
-            if (folder / "fields").is_dir() else []
+        from gdem_fracture.output.field_snapshots import snapshot_names
+
+        snapshots = snapshot_names(folder)
         return cls(folder, summary, series, names, sections, reference, deletions, snapshots, attrs)
 
     @property
@@ -579,11 +580,12 @@ class Results:
         return len(self._snapshots)
 
     def fields(self, i: int) -> Fields:
-        """Field snapshot ``i`` (0-based, negative counts from the end)."""
-        import h5py
+        """Field snapshot ``i`` (0-based, negative counts from the end); a run on MPI ranks wrote
+        one file per rank, put back together here (the arrays of a one-process run)."""
+        from gdem_fracture.output.field_snapshots import read_snapshot
 
-        with h5py.File(self.path / self._snapshots[i], "r") as f:
-            return Fields(float(f.attrs["time"]), f["displacement"][()], f["velocity"][()])
+        t, a = read_snapshot(self.path, self._snapshots[i])
+        return Fields(t, a["displacement"], a["velocity"])
 
     def to_hdf5(self, path) -> Path:
         """Copy the run's results.h5 to ``path``."""

@@ -250,6 +250,42 @@ def test_gdem_run_under_mpiexec_writes_one_result(tmp_path):
                                atol=1e-9 * np.abs(one.fields(-1).displacement).max())
 
 
+def test_continuum_fields_are_written_by_every_rank_and_read_as_one(tmp_path):
+    """`mpiexec -n 2 gdem run` of the continuum rod with field snapshots: each rank writes its own
+    tets' piece (nothing gathered; a ghost node's velocity taken from its owner first), VTK's XDMF
+    reader (ParaView's) opens fields.xdmf as one body of 2 pieces at every snapshot time, and
+    ``Results.fields`` puts the pieces back into the one-process run's arrays, bit for bit."""
+    import pyvista as pv
+
+    import gdem_fracture as gf
+
+    gdem = str(Path(sys.executable).parent / "gdem")
+    args = ["--set", "model.kind=continuum", "--set", "time.end=1.2e-4", "--set", "output.plots=false",
+            "--set", "output.field_interval=3e-5", "--no-progress"]
+    p = _mpi(2, gdem, "run", str(ROD), "--out", str(tmp_path / "two"), *args)
+    assert p.returncode == 0, p.stderr[-3000:]
+    s = subprocess.run([gdem, "run", str(ROD), "--out", str(tmp_path / "one"), *args], capture_output=True,
+                       text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert s.returncode == 0, s.stderr[-3000:]
+    two, one = gf.Results.open(tmp_path / "two"), gf.Results.open(tmp_path / "one")
+    assert two.n_fields == one.n_fields == 4
+    assert sorted(p.name for p in (tmp_path / "two" / "fields" / "00000").iterdir()) == ["rank_0000.h5",
+                                                                                          "rank_0001.h5"]
+    for i in range(one.n_fields):
+        a, b = one.fields(i), two.fields(i)
+        assert a.time == b.time and np.abs(a.velocity).max() > 0.0
+        np.testing.assert_array_equal(b.displacement, a.displacement)
+        np.testing.assert_array_equal(b.velocity, a.velocity)
+    reader = pv.get_reader(str(tmp_path / "two" / "fields.xdmf"))
+    assert len(reader.time_values) == 4
+    reader.set_active_time_value(reader.time_values[-1])
+    body = reader.read()
+    assert body.n_blocks == 2 and sum(b.n_cells for b in body) == two.summary["n_tets"]
+    for b in body:  # each piece's points carry their nodes' last velocities
+        assert b.point_data["velocity"].shape == (b.n_points, 3)
+    assert max(np.abs(b.point_data["velocity"]).max() for b in body) == np.abs(one.fields(-1).velocity).max()
+
+
 DCB = ROOT / "scenarios" / "dcb_mode1_coarse.toml"
 # the coarse DCB (3 prescribed-velocity loads, an opening gauge) with two sections across the arms;
 # a field snapshot and the end checkpoint take the whole state

@@ -158,13 +158,14 @@ def state_from_run(system, run_dir, snapshot: int = -1, min_tets: int = 2) -> di
     import h5py
 
     run_dir = Path(run_dir)
-    files = sorted((run_dir / "fields").glob("*.h5"))
-    if not files:
+    from gdem_fracture.output.field_snapshots import read_snapshot, snapshot_names
+
+    names = snapshot_names(run_dir)
+    if not names:
         raise FileNotFoundError(f"{run_dir}: no field snapshots (set [output] field_interval)")
-    with h5py.File(files[snapshot], "r", locking=False) as f:
-        t = float(f.attrs["time"])
-        u = np.ascontiguousarray(f["displacement"][...].T)
-        v = np.ascontiguousarray(f["velocity"][...].T)
+    t, a = read_snapshot(run_dir, names[snapshot])
+    u = np.ascontiguousarray(a["displacement"].T)
+    v = np.ascontiguousarray(a["velocity"].T)
     with h5py.File(run_dir / "results.h5", "r", locking=False) as f:
         if "deletions" in f:
             times, bonds = f["deletions/time"][...], f["deletions/bond"][...].astype(np.int64)

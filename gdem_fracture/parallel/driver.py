@@ -418,6 +418,13 @@ class RankRun:
         not wanted, or written into ``out``); None elsewhere. Collective."""
         return gather.gather(self._arrays(), out)
 
+    def output_nodes(self, entries: np.ndarray) -> np.ndarray:
+        """The local node of each of the global system's output points ``entries`` (its nodes; an
+        adaptive run's tet corners, through the current corner -> node map) that this rank holds."""
+        if self.domain.kind == "adaptive":
+            return self.domain.system.node_of_global[entries]
+        return self.g2l[entries]
+
     def _arrays(self) -> dict:
         s = self.integ.state
         return {"u": s.u, "v": s.v, "f": s.f}

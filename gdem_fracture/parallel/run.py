@@ -8,10 +8,12 @@ summed on rank 0 and what the recorders read is gathered there: the nodes each r
 u, the prescribed-velocity nodes' f; every node of u, v, f if a recorder does not say), each
 node's values from the rank that owns it, at its global index (one ``Gatherv``; the index lists
 are fixed at the start), so the recorders sum the numbers of a one-process run in its order. The
-whole state is gathered only for a field snapshot and a checkpoint. Rank 0 alone owns the output
-folder and writes what a serial run writes (results.h5, fields.xdmf, plots, summary.json with
-``ranks``, the halo sizes and ``record_bytes_per_output_step`` against ``full_state_bytes``): the
-same files, readable by ``Results.open`` and ParaView as one result.
+whole state is gathered only for a checkpoint. Field snapshots are written by every rank, its own
+tets' piece (:mod:`gdem_fracture.parallel.fields`: nothing gathered), under one fields.xdmf.
+Rank 0 owns the output folder and writes the rest of what a serial run writes (results.h5,
+fields.xdmf, plots, summary.json with ``ranks``, the halo sizes and
+``record_bytes_per_output_step`` against ``full_state_bytes``): one result, readable by
+``Results.open`` and ParaView.
 
 Stops are collective. An instability (a NaN on any rank, or the summed ledger's energy growing)
 is raised on every rank at the same output step, and a signal (Ctrl-C, SIGTERM: mpiexec
@@ -169,8 +171,8 @@ class DistributedRun(Run):
     def open_outputs(self):
         """Rank 0: the recorders and results.h5 (as a serial run); every rank: its share."""
         from gdem_fracture.parallel.driver import RankRun
+        from gdem_fracture.parallel.fields import RankFieldRecorder
         from gdem_fracture.parallel.partition import partition_tets
-        from gdem_fracture.recording import FieldRecorder
 
         ck = self.ckpt
         if ck is not None:  # a resume: the checkpoint's ranks and partition
@@ -206,7 +208,7 @@ class DistributedRun(Run):
             self.elapsed_before = float(ck["elapsed"])
         spec = self.scenario.output
         every = int(round(spec.field_interval / self.scenario.time.output_interval)) if spec.field_interval > 0 else 0
-        self.fields = FieldRecorder(self.out, every, snapshots)
+        self.fields = RankFieldRecorder(self.comm, self.rank_run, self.system, self.out, every, snapshots)
 
     def open_record_gather(self):
         """Collective: the nodes the recorders read (rank 0 asks them, then broadcasts the union)
@@ -232,7 +234,7 @@ class DistributedRun(Run):
                 self._record_out = {name: np.full((3, n), np.nan) for name in self.record_gather.names}
             how = ", ".join(f"{wanted[a].size} nodes of {a}" for a in STATE_ARRAYS)
         self.log(f"  record gathers {self.record_bytes:,} B per output step on rank 0 ({how}; the whole state: "
-                 f"{self.full_state_bytes:,} B, at field snapshots and checkpoints)")
+                 f"{self.full_state_bytes:,} B, at checkpoints)")
 
     def record(self, full: bool = False):
         """Collective: the summed ledger and what the recorders read (``full``: the whole state, for
@@ -305,10 +307,11 @@ class DistributedRun(Run):
             for k in range(self.k_start + 1, n_out + 1):
                 with guard.critical():
                     self.rank_run.advance_to(k * sc.time.output_interval)
-                    self.record(full=self.fields.due(k))  # a snapshot step: the whole state
-                    if self.rank == 0 and self.fields.due(k):
-                        self.fields.write(self.integ)
-                        self.results.flush()
+                    self.record()
+                    if self.fields.due(k):  # every rank writes its piece (nothing gathered)
+                        self.fields.write(self.rank_run.integ.state.time)
+                        if self.rank == 0:
+                            self.results.flush()
                     k_done = k
                     if self._checkpoint_due(last_checkpoint):
                         self.save_checkpoint(k)

@@ -160,13 +160,13 @@ def plot_energies(out_dir, data) -> Path:
 
 def _last_snapshot(run_dir):
     """(time, displacement (n, 3)) of the last field snapshot, or None."""
-    import h5py
+    from gdem_fracture.output.field_snapshots import read_snapshot, snapshot_names
 
-    files = sorted((Path(run_dir) / "fields").glob("*.h5"))
-    if not files:
+    names = snapshot_names(run_dir)
+    if not names:
         return None
-    with h5py.File(files[-1], "r", locking=False) as f:
-        return float(f.attrs["time"]), f["displacement"][...]
+    t, a = read_snapshot(run_dir, names[-1], ("displacement",))
+    return t, a["displacement"]
 
 
 def render_damage_png(data, system, law, G_c: float, path_png, camera="xy", window=None, title="",
