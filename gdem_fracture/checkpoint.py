@@ -6,6 +6,13 @@ and stability-guard counters, the bond-law history, and the recorder buffers (so
 results.h5 damaged by the kill is rebuilt). It is written to a temporary file, flushed
 and fsync'ed, then renamed over the previous one: a crash mid-write leaves the last good
 checkpoint intact.
+
+A run on MPI ranks gathers neither its state nor its bonds' history: each rank writes its own
+nodes' u, v, f and the history of the bonds (faces, tets) it owns to
+``checkpoint_ranks/step_SSSSSSSSSSSS/rank_RRRR.h5`` (``write_rank_checkpoint``); once every rank
+has, rank 0 writes ``checkpoint.h5`` with the rest and the attribute ``state_ranks`` naming that
+folder, then removes the older ones. ``read_checkpoint`` puts the pieces back: the same dict as a
+one-process checkpoint's.
 """
 from __future__ import annotations
 
@@ -20,6 +27,7 @@ from gdem_fracture.damping import checkpoint_state, restore_state
 from gdem_fracture.errors import InputError
 
 NAME = "checkpoint.h5"
+RANKS_FOLDER = "checkpoint_ranks"  # a distributed run's per-rank parts (see the module docstring)
 LEDGER_SCALARS = ("kinetic", "tet_strain", "bond", "bond_dissipated", "deleted_dissipated", "released", "contact",
                   "damping", "external_work", "largest", "damping_mass", "damping_local", "damping_stiffness",
                   "damping_kinetic", "inserted", "initial_kinetic")
@@ -27,13 +35,19 @@ DAMPING_SCALARS = ("kinetic_ke_last", "kinetic_ke_before", "kinetic_resets")  # 
 
 
 def write_checkpoint(out: Path, *, scenario, dt: float, stable: dict, integ, k_out: int, buffers: dict,
-                     snapshots: list, elapsed: float, mesh_fingerprint: str = "", extra: dict | None = None) -> Path:
+                     snapshots: list, elapsed: float, mesh_fingerprint: str = "", extra: dict | None = None,
+                     state_ranks: str | None = None, n_nodes: int | None = None) -> Path:
     """``extra``: more arrays by path (a distributed run's ``parallel/...``: its ranks' own ledgers
-    and the partition), read back into ``data[<first path part>]``."""
+    and the partition), read back into ``data[<first path part>]``. ``state_ranks``: the folder
+    (relative to ``out``) of the ranks' parts, which hold the state of the ``n_nodes`` nodes and
+    the owned history (``integ``'s state is then empty, its history the rest)."""
     path = Path(out) / NAME
     tmp = path.with_name(NAME + ".tmp")
     s, led = integ.state, integ.ledger
     with h5py.File(tmp, "w") as f:
+        if state_ranks is not None:
+            f.attrs["state_ranks"] = state_ranks
+            f.attrs["n_nodes"] = int(n_nodes)
         f.attrs["scenario_document"] = json.dumps(scenario.document, default=str)
         f.attrs["scenario_source"] = str(scenario.source or "")
         f.attrs["dt"] = dt
@@ -99,7 +113,66 @@ def read_checkpoint(out: Path) -> dict:
     data["scenario_document"] = json.loads(data["scenario_document"])
     data["stable"] = json.loads(data["stable"])
     data["snapshots"] = [tuple(s) for s in json.loads(data["snapshots"])]
+    if "state_ranks" in data:  # written by MPI ranks: their parts put back together
+        _read_rank_parts(Path(out) / str(data.pop("state_ranks")), int(data.pop("n_nodes")), data)
     return data
+
+
+def write_rank_checkpoint(folder: Path, rank: int, nodes: np.ndarray, u: np.ndarray, v: np.ndarray, f: np.ndarray,
+                          history: dict) -> Path:
+    """Rank ``rank``'s part of a distributed checkpoint: u, v, f (3, m) of its own ``nodes``
+    (global numbers) and its own ``history`` (``parallel.domain.own_history``: global ids and the
+    values at them), written atomically (temporary file, fsync, rename)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"rank_{rank:04d}.h5"
+    tmp = path.with_name(path.name + ".tmp")
+    with h5py.File(tmp, "w") as h:
+        h["nodes"] = np.asarray(nodes, dtype=np.int64)
+        h["u"], h["v"], h["f"] = u, v, f
+        for name, arr in history.items():
+            h[f"history/{name}"] = np.asarray(arr)
+        h.flush()
+        os.fsync(h.id.get_vfd_handle())
+    os.replace(tmp, path)
+    return path
+
+
+def merge_history(history: dict, pieces: list[dict]) -> dict:
+    """A copy of ``history`` with every rank's owned part written in: per bond (``bonds``) the
+    active flag and the law state, per tet (``tets``) the bond and contact coefficients, per face
+    (``faces``, the adaptive mode) the law state (each bond, tet, face once)."""
+    h = {k: np.array(v, copy=True) for k, v in history.items()}
+    for p in pieces:
+        if not p:
+            continue
+        if "faces" in p:
+            h["law_state"][:, :, p["faces"]] = p["law_state"]
+            continue
+        h["active"][p["bonds"]] = p["active"]
+        h["bond_coef"][:, p["tets"]] = p["bond_coef"]
+        if "law_state" in p:
+            h["law_state"][:, :, p["bonds"]] = p["law_state"]
+        if "contact" in p:
+            h["contact"][:, p["tets"]] = p["contact"]
+    return h
+
+
+def _read_rank_parts(folder: Path, n_nodes: int, data: dict) -> None:
+    files = sorted(folder.glob("rank_*.h5"))
+    if not files:
+        raise InputError(f"the checkpoint's per-rank parts are missing (looked in {folder})",
+                         "rerun the scenario from the start")
+    state = {k: np.zeros((3, n_nodes)) for k in ("u", "v", "f")}
+    pieces = []
+    for path in files:
+        with h5py.File(path, "r") as h:
+            nodes = h["nodes"][...]
+            for k in state:
+                state[k][:, nodes] = h[k][...]
+            pieces.append({k: h[f"history/{k}"][...] for k in h["history"]} if "history" in h else {})
+    data.update(state)
+    data["history"] = merge_history(data["history"], pieces)
 
 
 def restore(integ, data: dict) -> None:

@@ -502,6 +502,21 @@ def test_an_adaptive_run_on_two_ranks_writes_the_one_process_result_and_resumes_
         with h5py.File(path / "results.h5", "r") as f:
             return {k: f["insertions"][k][()] for k in f["insertions"]}
 
+    # the end checkpoint: every rank wrote its part (the index holds no state: nothing gathered),
+    # and the fracture report read the faces' law state from it, put back together
+    steps = list((tmp_path / "whole" / "checkpoint_ranks").iterdir())
+    assert len(steps) == 1 and sorted(p.name for p in steps[0].iterdir()) == ["rank_0000.h5", "rank_0001.h5"]
+    with h5py.File(tmp_path / "whole" / "checkpoint.h5", "r") as f:
+        assert f["state/u"].shape == (3, 0) and f.attrs["state_ranks"] == f"checkpoint_ranks/{steps[0].name}"
+    from gdem_fracture.checkpoint import read_checkpoint
+
+    ck2, ck1 = read_checkpoint(tmp_path / "whole"), read_checkpoint(tmp_path / "one")
+    for name in ("u", "v", "f"):
+        np.testing.assert_array_equal(ck2[name], ck1[name], err_msg=name)
+    assert set(ck2["history"]) == set(ck1["history"])
+    for name, arr in ck1["history"].items():  # the faces' law state from their owners, the topology
+        np.testing.assert_array_equal(ck2["history"][name], arr, err_msg=name)
+    assert a.summary["fracture"]["crack_analytics"] == s.summary["fracture"]["crack_analytics"]
     ia, i1 = insertions(tmp_path / "whole"), insertions(tmp_path / "one")
     for k in i1:
         np.testing.assert_array_equal(ia[k], i1[k], err_msg=k)

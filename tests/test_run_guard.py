@@ -139,7 +139,10 @@ def test_a_file_as_output_folder_is_refused(tmp_path):
 
 
 def test_the_result_list_is_one_place():
-    assert "results.h5" in RESULT_NAMES and "checkpoint.h5" in RESULT_NAMES and RESULT_DIRS == ("fields",)
+    from gdem_fracture.checkpoint import RANKS_FOLDER
+
+    assert "results.h5" in RESULT_NAMES and "checkpoint.h5" in RESULT_NAMES
+    assert RESULT_DIRS == ("fields", RANKS_FOLDER)  # a distributed run's checkpoint parts go with --overwrite too
 
 
 HOLDER = textwrap.dedent(r'''

@@ -45,7 +45,7 @@ CHECKPOINT_NAME = "checkpoint.h5"       # = gdem_fracture.checkpoint.NAME
 RESULT_NAMES = ("results.h5", "results.h5.tmp", "summary.json", "fields.xdmf", "fields.xdmf.tmp",
                 CHECKPOINT_NAME, CHECKPOINT_NAME + ".tmp", "fracture_report.json", "scenario.json")
 #: folders a run writes (removed completely on overwrite)
-RESULT_DIRS = ("fields",)
+RESULT_DIRS = ("fields", "checkpoint_ranks")  # checkpoint_ranks: a distributed run's checkpoint parts
 #: plots a run writes (glob patterns at the top of the folder): output/report_plots.py
 #: (energies, sections_*) and fracture_report.py
 RESULT_PATTERNS = ("results.h5.*.tmp", "energies.png", "sections_*.png", "load_deflection.png", "load_cmod.png", "dcb_loglog.png",

@@ -129,8 +129,8 @@ class AdaptivePiece:
         self.node_of_local = g2l[gnodes]  # local corner a*Tl + i -> local node
         self.node_of_global = g2l[G.node_of]  # global corner -> local node (-1: not on this rank)
         Nl = self.node.size
-        first = np.full(N, T, dtype=np.int64)
-        np.minimum.at(first, G.node_of, np.tile(np.arange(T), 4))
+        # the lowest tet around each node: its corners' (G's corner lists per node, every node has one)
+        first = np.minimum.reduceat(G.members % T, G.indptr[:-1])
         owner = self.parts[first]
         self.own_node = owner[self.node] == self.rank
         self.mass = np.ascontiguousarray(G.mass[self.node])

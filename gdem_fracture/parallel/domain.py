@@ -208,25 +208,6 @@ def own_history(domain: Domain) -> dict:
     return out
 
 
-def global_history(system, pieces: list[dict]) -> dict:
-    """The global system's history from every rank's ``own_history`` (each bond and tet once; the
-    adaptive mode's topology is every rank's, its faces' law state from their owners)."""
-    h = {k: np.array(v, copy=True) for k, v in system.history().items()}
-    for p in pieces:
-        if not p:
-            continue
-        if "faces" in p:
-            h["law_state"][:, :, p["faces"]] = p["law_state"]
-            continue
-        h["active"][p["bonds"]] = p["active"]
-        h["bond_coef"][:, p["tets"]] = p["bond_coef"]
-        if "law_state" in p:
-            h["law_state"][:, :, p["bonds"]] = p["law_state"]
-        if "contact" in p:
-            h["contact"][:, p["tets"]] = p["contact"]
-    return h
-
-
 def restore_domain_history(domain: Domain, history: dict) -> None:
     """Put the global history (a checkpoint's) into this rank's system: its bonds' law state and
     flags, its tets' bond and contact coefficients where the face has its partner on this rank

@@ -290,6 +290,8 @@ class RankRun:
         if d.kind == "adaptive":  # its piece inserts and splits with the other ranks (collective)
             d.system.bind(comm, self.halo, integ)
         several = not d.system.tet_material.uniform  # [[bodies]]: the staged step, as in one process
+        # the continuum's fused sweep is not split on ranks: its staged step measured faster there
+        # (benchmarks/mpi_scaling.py --kind continuum; docs/parallel.md)
         self.fused = fused is not False and d.kind == "particles" and not several and fusable(integ.stages)
         if self.fused:  # the serial fused sweep, split around the halo (FusedStepper._run_split)
             from gdem_fracture.kernels.fused import FusedStepper
@@ -430,22 +432,24 @@ class RankRun:
         return {"u": s.u, "v": s.v, "f": s.f}
 
     # ------------------------------------------------------------------ checkpoints
-    def checkpoint_pieces(self):
-        """Collective: on rank 0, (u, v, f of every node, the global system's history, every rank's
-        own ledger (ranks, n) in LEDGER_SCALARS order + impulse + momentum, the deletion rows);
-        None elsewhere. A checkpoint of the whole run in the serial format, plus the ranks' own
-        ledgers (their sums continue bit for bit after a resume on the same number of ranks)."""
-        from gdem_fracture.checkpoint import LEDGER_SCALARS
-        from gdem_fracture.parallel.domain import global_history, own_history
+    def write_checkpoint_part(self, folder) -> tuple | None:
+        """Collective: this rank's part of a checkpoint, written by this rank into ``folder``
+        (``checkpoint.write_rank_checkpoint``: its own nodes' u, v, f and its own history, nothing
+        gathered); on rank 0, once every rank has written, (every rank's own ledger (ranks, n) in
+        LEDGER_SCALARS order + impulse + momentum, the deletion rows); None elsewhere. The ranks'
+        own ledgers let their sums continue bit for bit after a resume on the same number of ranks."""
+        from gdem_fracture.checkpoint import LEDGER_SCALARS, write_rank_checkpoint
+        from gdem_fracture.parallel.domain import own_history
 
+        d, s = self.domain, self.integ.state
+        own = np.nonzero(d.own_node)[0]
+        write_rank_checkpoint(folder, self.rank, d.node[own], s.u[:, own], s.v[:, own], s.f[:, own],
+                              own_history(d))
         led = self.integ.ledger
         vec = np.array([getattr(led, n) for n in LEDGER_SCALARS] + [*led.impulse, *led.momentum])
-        state = self.gather_state(with_forces=True)
-        pieces = self.comm.gather((own_history(self.domain), vec), root=0)
+        ledgers = self.comm.gather(vec, root=0)  # also: every rank's part is in place
         rows = self.deletions()
-        if self.rank != 0:
-            return None
-        return state, global_history(self.global_system, [p for p, _ in pieces]), np.array([v for _, v in pieces]), rows
+        return None if self.rank != 0 else (np.array(ledgers), rows)
 
     def restore(self, data: dict) -> None:
         """Continue from a checkpoint of a run on the same number of ranks (``data``: read_checkpoint's)."""

@@ -262,22 +262,33 @@ class DistributedRun(Run):
         self.results.append(local.time, led, sec_v, sec_u, {r.name: r.sample(view) for r in self.series_recorders})
 
     def save_checkpoint(self, k: int):
-        """Collective: the whole run's checkpoint in the serial format (rank 0 writes it), plus
-        ``parallel/ledgers`` (each rank's own ledger) and ``parallel/parts`` (the partition)."""
-        from gdem_fracture.checkpoint import write_checkpoint
+        """Collective: the whole run's checkpoint, nothing gathered but the ledgers: every rank
+        writes its part (``checkpoint_ranks/step_S/rank_R.h5``), then rank 0 ``checkpoint.h5``
+        naming that folder (``state_ranks``) with ``parallel/ledgers`` (each rank's own ledger)
+        and ``parallel/parts`` (the partition), and removes the older parts. A kill at any point
+        leaves a complete checkpoint: the last one's parts go only after the new index is in place."""
+        import shutil
+
+        from gdem_fracture.checkpoint import RANKS_FOLDER, write_checkpoint
 
         rr = self.rank_run
-        pieces = rr.checkpoint_pieces()
+        folder = f"{RANKS_FOLDER}/step_{rr.integ.state.step:012d}"
+        got = rr.write_checkpoint_part(self.out / folder)
         if self.rank != 0:
             return
-        (u, v, f), history, ledgers, rows = pieces
-        view = _CheckpointView(self.integ, u, v, f, history, ledgers, rows, rr)
+        ledgers, rows = got
+        empty = np.zeros((3, 0))
+        view = _CheckpointView(self.integ, empty, empty, empty, self.system.history(), ledgers, rows, rr)
         self.results.flush()
         write_checkpoint(self.out, scenario=self.scenario, dt=self.dt, stable=self.stable_info, integ=view,
                          k_out=k, buffers=self.results.buffers, snapshots=self.fields.snapshots,
                          elapsed=self.elapsed_before + time.perf_counter() - self.t_wall0,
                          mesh_fingerprint=self.mesh_fingerprint,
-                         extra={"parallel/ledgers": ledgers, "parallel/parts": self.parts})
+                         extra={"parallel/ledgers": ledgers, "parallel/parts": self.parts},
+                         state_ranks=folder, n_nodes=self.system.n_nodes)
+        for old in (self.out / RANKS_FOLDER).iterdir():
+            if old.name != folder.rsplit("/", 1)[1]:
+                shutil.rmtree(old, ignore_errors=True)
 
     def _checkpoint_due(self, last: float) -> bool:
         """Collective: rank 0's clock decides (every rank writes its part at the same step)."""

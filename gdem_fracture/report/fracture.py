@@ -302,16 +302,15 @@ def face_state(data, system) -> dict | None:
     ``u_corners`` ((4 T, 3) displacement of the tet corners, the order of the field snapshots, or
     None)."""
     fs = None
-    path = Path(data["dir"]) / "checkpoint.h5"
-    if path.exists():
-        with h5py.File(path, "r", locking=False) as f:
-            h = f.get("history")
-            if h is not None and "live" in h and "law_state" in h and "node_of" in h:
-                node_of = h["node_of"][...].astype(np.int64)
-                u = f["state/u"][...] if "state/u" in f else None
-                fs = {"source": "checkpoint", "time": float(f.attrs["time"]), "law_state": h["law_state"][...],
-                      "live": h["live"][...].astype(np.int64),
-                      "u_corners": u[:, node_of].T if u is not None and u.shape[1] > node_of.max() else None}
+    ck = _read_end_checkpoint(data["dir"])
+    if ck is not None:
+        h = ck["history"]
+        if "live" in h and "law_state" in h and "node_of" in h:
+            node_of = h["node_of"].astype(np.int64)
+            u = ck["u"]
+            fs = {"source": "checkpoint", "time": float(ck["time"]), "law_state": h["law_state"],
+                  "live": h["live"].astype(np.int64),
+                  "u_corners": u[:, node_of].T if u.size and u.shape[1] > node_of.max() else None}
     if fs is None and getattr(system, "_calls", 0) > 0:
         fs = {"source": "run", "time": float(data["time"][-1]), "law_state": system.state_old.copy(),
               "live": system.live.copy(), "u_corners": None}
@@ -425,13 +424,20 @@ def _face_process_zone(system, fs: dict | None, G_c: float, geom: dict, on: np.n
 
 
 # ============================================================================ energies from the log
+def _read_end_checkpoint(run_dir) -> dict | None:
+    """The run's last checkpoint (``checkpoint.read_checkpoint``: a distributed run's parts put
+    back together), or None without one."""
+    from gdem_fracture.checkpoint import NAME, read_checkpoint
+
+    return read_checkpoint(run_dir) if (Path(run_dir) / NAME).exists() else None
+
+
 def _checkpoint_state(run_dir):
-    path = Path(run_dir) / "checkpoint.h5"
-    if not path.exists():
+    ck = _read_end_checkpoint(run_dir)
+    if ck is None:
         return None
-    with h5py.File(path, "r", locking=False) as f:
-        return {"time": float(f.attrs["time"]), "u": f["state/u"][...],
-                "law_state": f["history/law_state"][...], "active": f["history/active"][...]}
+    return {"time": float(ck["time"]), "u": ck["u"], "law_state": ck["history"]["law_state"],
+            "active": ck["history"]["active"]}
 
 
 def _deleted_bond_energy(data, system, G_c: float) -> dict:
