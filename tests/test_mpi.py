@@ -250,6 +250,20 @@ def test_gdem_run_under_mpiexec_writes_one_result(tmp_path):
                                atol=1e-9 * np.abs(one.fields(-1).displacement).max())
 
 
+def _run_one_and_two(tmp_path, scenario, args) -> tuple:
+    """`gdem run scenario *args` in one process (tmp_path/one) and under `mpiexec -n 2` (tmp_path/two);
+    their Results (one, two) and what the 2-rank run printed."""
+    import gdem_fracture as gf
+
+    gdem = str(Path(sys.executable).parent / "gdem")
+    p = _mpi(2, gdem, "run", str(scenario), "--out", str(tmp_path / "two"), *args)
+    assert p.returncode == 0, p.stderr[-3000:]
+    s = subprocess.run([gdem, "run", str(scenario), "--out", str(tmp_path / "one"), *args], capture_output=True,
+                       text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert s.returncode == 0, s.stderr[-3000:]
+    return gf.Results.open(tmp_path / "one"), gf.Results.open(tmp_path / "two"), p.stdout
+
+
 def test_continuum_fields_are_written_by_every_rank_and_read_as_one(tmp_path):
     """`mpiexec -n 2 gdem run` of the continuum rod with field snapshots: each rank writes its own
     tets' piece (nothing gathered; a ghost node's velocity taken from its owner first), VTK's XDMF
@@ -257,17 +271,9 @@ def test_continuum_fields_are_written_by_every_rank_and_read_as_one(tmp_path):
     ``Results.fields`` puts the pieces back into the one-process run's arrays, bit for bit."""
     import pyvista as pv
 
-    import gdem_fracture as gf
-
-    gdem = str(Path(sys.executable).parent / "gdem")
     args = ["--set", "model.kind=continuum", "--set", "time.end=1.2e-4", "--set", "output.plots=false",
             "--set", "output.field_interval=3e-5", "--no-progress"]
-    p = _mpi(2, gdem, "run", str(ROD), "--out", str(tmp_path / "two"), *args)
-    assert p.returncode == 0, p.stderr[-3000:]
-    s = subprocess.run([gdem, "run", str(ROD), "--out", str(tmp_path / "one"), *args], capture_output=True,
-                       text=True, env=ENV, timeout=600, cwd=ROOT)
-    assert s.returncode == 0, s.stderr[-3000:]
-    two, one = gf.Results.open(tmp_path / "two"), gf.Results.open(tmp_path / "one")
+    one, two, _ = _run_one_and_two(tmp_path, ROD, args)
     assert two.n_fields == one.n_fields == 4
     assert sorted(p.name for p in (tmp_path / "two" / "fields" / "00000").iterdir()) == ["rank_0000.h5",
                                                                                           "rank_0001.h5"]
@@ -307,14 +313,7 @@ def test_the_record_gathers_only_what_the_recorders_read_and_records_bitwise_one
     from gdem_fracture.recording import resolve_gauges
     from gdem_fracture.sampling import section_average_matrix
 
-    gdem = str(Path(sys.executable).parent / "gdem")
-    args = ["--no-progress", *_sets(DCB_SHORT)]
-    p = _mpi(2, gdem, "run", str(DCB), "--out", str(tmp_path / "two"), *args)
-    assert p.returncode == 0, p.stderr[-3000:]
-    s = subprocess.run([gdem, "run", str(DCB), "--out", str(tmp_path / "one"), *args], capture_output=True,
-                       text=True, env=ENV, timeout=600, cwd=ROOT)
-    assert s.returncode == 0, s.stderr[-3000:]
-    one, two = gf.Results.open(tmp_path / "one"), gf.Results.open(tmp_path / "two")
+    one, two, printed = _run_one_and_two(tmp_path, DCB, ["--no-progress", *_sets(DCB_SHORT)])
     assert two.summary["ranks"] == 2 and two.summary["status"] == one.summary["status"] == "finished"
     assert len(two.series["time"]) == 21
     for name in ("reactions", "gauges"):
@@ -342,7 +341,7 @@ def test_the_record_gathers_only_what_the_recorders_read_and_records_bitwise_one
     assert two.summary["full_state_bytes"] == 3 * 3 * 8 * system.n_nodes  # u, v, f of every node
     assert two.summary["record_bytes_per_output_step"] == 3 * 8 * (n_u + n_v + n_f)  # 17,280 B
     assert two.summary["record_bytes_per_output_step"] * 25 < two.summary["full_state_bytes"]  # 459,648 B
-    assert "record gathers 17,280 B per output step" in p.stdout
+    assert "record gathers 17,280 B per output step" in printed
 
 
 USER_RECORDER = """
@@ -435,6 +434,36 @@ def _same_run(a, b) -> None:
     np.testing.assert_array_equal(b.fields(-1).velocity, a.fields(-1).velocity)
 
 
+def _kill_and_resume(args, out: Path, t_kill: float, poll: float = 0.05) -> None:
+    """``mpiexec -n 2 gdem run *args --out out``, killed (kill -9, the whole process group) once its
+    checkpoint has reached ``t_kill``, then ``mpiexec -n 2 gdem run --resume out`` to the end."""
+    import h5py
+
+    p = subprocess.Popen(_gdem_mpi(2, "run", *args, "--out", str(out)), stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, env=ENV, cwd=ROOT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and p.poll() is None:
+            if (out / "checkpoint.h5").exists():
+                try:
+                    with h5py.File(out / "checkpoint.h5", "r", locking=False) as f:
+                        t = float(f.attrs["time"])
+                except OSError:
+                    t = 0.0
+                if t >= t_kill:
+                    os.killpg(p.pid, signal.SIGKILL)
+                    break
+            time.sleep(poll)
+        p.wait(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode != 0, "the run finished before it was killed: nothing was tested"
+    r = subprocess.run(_gdem_mpi(2, "run", "--resume", str(out), "--no-progress"), capture_output=True, text=True,
+                       env=ENV, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+
+
 def test_a_killed_two_rank_run_resumes_bitwise(tmp_path):
     """The breaking rod on 2 ranks, checkpointing at every output step: kill -9 the whole run
     mid-way, `mpiexec -n 2 gdem run --resume`, and every series and the last fields equal the
@@ -448,31 +477,7 @@ def test_a_killed_two_rank_run_resumes_bitwise(tmp_path):
                            capture_output=True, text=True, env=ENV, timeout=600, cwd=ROOT)
     assert whole.returncode == 0, whole.stderr[-3000:]
     out = tmp_path / "killed"
-    p = subprocess.Popen(_gdem_mpi(2, "run", str(path), "--out", str(out), *opts), stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, env=ENV, cwd=ROOT, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and p.poll() is None:
-            if (out / "checkpoint.h5").exists():
-                try:
-                    import h5py
-
-                    with h5py.File(out / "checkpoint.h5", "r", locking=False) as f:
-                        t = float(f.attrs["time"])
-                except OSError:
-                    t = 0.0
-                if t >= 3.0e-5:  # a third of the way, before the first deletions (3.7e-5 s)
-                    os.killpg(p.pid, signal.SIGKILL)
-                    break
-            time.sleep(0.05)
-        p.wait(timeout=60)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
-    assert p.returncode != 0, "the run finished before it was killed: nothing was tested"
-    r = subprocess.run(_gdem_mpi(2, "run", "--resume", str(out), "--no-progress"), capture_output=True, text=True,
-                       env=ENV, timeout=600, cwd=ROOT)
-    assert r.returncode == 0, r.stderr[-3000:]
+    _kill_and_resume([str(path), *opts], out, 3.0e-5)  # a third of the way, before the first deletions (3.7e-5 s)
     a, b = gf.Results.open(tmp_path / "whole"), gf.Results.open(out)
     _same_run(a, b)
     assert b.summary["resumed"] and b.summary["n_bonds_deleted"] == a.summary["n_bonds_deleted"] >= 5
@@ -527,29 +532,7 @@ def test_an_adaptive_run_on_two_ranks_writes_the_one_process_result_and_resumes_
         assert np.abs(y - x).max() <= 1e-12 * np.abs(x).max(), name
 
     out = tmp_path / "killed"
-    p = subprocess.Popen(_gdem_mpi(2, "run", str(PLATE), "--out", str(out), *opts), stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, env=ENV, cwd=ROOT, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and p.poll() is None:
-            if (out / "checkpoint.h5").exists():
-                try:
-                    with h5py.File(out / "checkpoint.h5", "r", locking=False) as f:
-                        t = float(f.attrs["time"])
-                except OSError:
-                    t = 0.0
-                if t >= 1.2e-4:  # the cracks growing: about 50 faces inserted of the 202
-                    os.killpg(p.pid, signal.SIGKILL)
-                    break
-            time.sleep(0.02)
-        p.wait(timeout=60)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
-    assert p.returncode != 0, "the run finished before it was killed: nothing was tested"
-    r = subprocess.run(_gdem_mpi(2, "run", "--resume", str(out), "--no-progress"), capture_output=True, text=True,
-                       env=ENV, timeout=600, cwd=ROOT)
-    assert r.returncode == 0, r.stderr[-3000:]
+    _kill_and_resume([str(PLATE), *opts], out, 1.2e-4, poll=0.02)  # the cracks growing: about 50 of the 202 faces in
     b = gf.Results.open(out)
     _same_run(a, b)
     assert b.summary["resumed"] and b.summary["adaptive"] == a.summary["adaptive"]

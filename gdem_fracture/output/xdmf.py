@@ -25,6 +25,11 @@ def write_xdmf(path: Path, h5_name: str, n_nodes: int, n_tets: int, snapshots: l
             for name in ("displacement", "velocity")
         )
         grids.append(f'<Grid Name="t{t:.9e}" GridType="Uniform"><Time Value="{t:.12e}"/>{topo}{geo}{attrs}</Grid>')
+    _write_temporal(path, grids)
+
+
+def _write_temporal(path: Path, grids: list[str]) -> None:
+    """The document of a temporal collection of ``grids``, written to a temporary file and renamed."""
     text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0"><Domain>'
             '<Grid Name="fields" GridType="Collection" CollectionType="Temporal">\n'
             + "\n".join(grids) + "\n</Grid></Domain></Xdmf>\n")
@@ -54,9 +59,4 @@ def write_xdmf_pieces(path: Path, pieces: list[tuple[str, int, int]], snapshots:
             grids.append(f'<Grid Name="rank{r}" GridType="Uniform">{topo}{geo}{attrs}</Grid>')
         steps.append(f'<Grid Name="t{t:.9e}" GridType="Collection" CollectionType="Spatial">'
                      f'<Time Value="{t:.12e}"/>{"".join(grids)}</Grid>')
-    text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0"><Domain>'
-            '<Grid Name="fields" GridType="Collection" CollectionType="Temporal">\n'
-            + "\n".join(steps) + "\n</Grid></Domain></Xdmf>\n")
-    tmp = Path(path).with_suffix(".xdmf.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    _write_temporal(path, steps)
