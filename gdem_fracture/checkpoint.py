@@ -119,10 +119,11 @@ def read_checkpoint(out: Path) -> dict:
 
 
 def write_rank_checkpoint(folder: Path, rank: int, nodes: np.ndarray, u: np.ndarray, v: np.ndarray, f: np.ndarray,
-                          history: dict) -> Path:
+                          history: dict, f_damping: np.ndarray | None = None) -> Path:
     """Rank ``rank``'s part of a distributed checkpoint: u, v, f (3, m) of its own ``nodes``
-    (global numbers) and its own ``history`` (``parallel.domain.own_history``: global ids and the
-    values at them), written atomically (temporary file, fsync, rename)."""
+    (global numbers), the last local damping forces there (kinds, 3, m) if any, and its own
+    ``history`` (``parallel.domain.own_history``: global ids and the values at them), written
+    atomically (temporary file, fsync, rename)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"rank_{rank:04d}.h5"
@@ -130,6 +131,8 @@ def write_rank_checkpoint(folder: Path, rank: int, nodes: np.ndarray, u: np.ndar
     with h5py.File(tmp, "w") as h:
         h["nodes"] = np.asarray(nodes, dtype=np.int64)
         h["u"], h["v"], h["f"] = u, v, f
+        if f_damping is not None:
+            h["f_damping"] = f_damping
         for name, arr in history.items():
             h[f"history/{name}"] = np.asarray(arr)
         h.flush()
@@ -164,12 +167,16 @@ def _read_rank_parts(folder: Path, n_nodes: int, data: dict) -> None:
         raise InputError(f"the checkpoint's per-rank parts are missing (looked in {folder})",
                          "rerun the scenario from the start")
     state = {k: np.zeros((3, n_nodes)) for k in ("u", "v", "f")}
+    kinds = data["f_damping"].shape[0] if "f_damping" in data else 0
+    state["f_damping"] = np.zeros((kinds, 3, n_nodes))
     pieces = []
     for path in files:
         with h5py.File(path, "r") as h:
             nodes = h["nodes"][...]
-            for k in state:
+            for k in ("u", "v", "f"):
                 state[k][:, nodes] = h[k][...]
+            if kinds:
+                state["f_damping"][:, :, nodes] = h["f_damping"][...]
             pieces.append({k: h[f"history/{k}"][...] for k in h["history"]} if "history" in h else {})
     data.update(state)
     data["history"] = merge_history(data["history"], pieces)

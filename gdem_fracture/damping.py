@@ -249,11 +249,12 @@ class Damper:
             return
         self._sync(integ)
         s, led = integ.state, integ.ledger
-        ke = dk.free_kinetic_energy(s.v, self.system.mass, self.free)
+        mine = self.kinetic_energy(s.v)
+        ke = self.whole_run(mine)  # the peak test's energy (a rank's damper: summed over the ranks)
         if not ke < self.ke_last:  # still rising (or at rest)
             self.ke_before, self.ke_last = self.ke_last, ke
             return
-        removed = ke
+        removed = mine  # what this integrator's dofs lose (booked in its ledger)
         if self.correction:
             removed += self._back_to_peak(integ, ke)
         else:
@@ -262,6 +263,14 @@ class Damper:
         led.damping += removed
         self.resets += 1
         self.ke_before, self.ke_last = 0.0, 0.0
+
+    def kinetic_energy(self, v) -> float:
+        """The kinetic energy of the free dofs."""
+        return dk.free_kinetic_energy(v, self.system.mass, self.free)
+
+    def whole_run(self, energy: float) -> float:
+        """``energy`` of this integrator's dofs -> the whole run's (one process: the same)."""
+        return energy
 
     def _back_to_peak(self, integ, ke: float) -> float:
         """Move the free dofs back to the kinetic-energy peak, zero their velocities, evaluate the

@@ -194,7 +194,10 @@ def _one_process(scene):
     tractions, velocities = resolve_loads(system, scene.loads)
     if scene.time.mass_scaling_dt:
         mass_scaling(system, scene.time.mass_scaling_dt, scene.time.safety_factor)
-    return system, ExplicitIntegrator(system, tractions, velocities, choose_time_step(scene, system)[0])
+    m = scene.model
+    return system, ExplicitIntegrator(system, tractions, velocities, choose_time_step(scene, system)[0],
+                                      damping=m.damping, local_damping=m.local_damping,
+                                      kinetic_damping=m.kinetic_damping)
 
 
 def test_adaptive_cracks_on_two_ranks_are_bitwise_one_process(tmp_path):
@@ -215,7 +218,8 @@ def test_adaptive_cracks_on_two_ranks_are_bitwise_one_process(tmp_path):
         assert np.array_equal(integ.state.u, two["u"][k]), f"u differs at output {k}"
         assert np.array_equal(integ.state.v, two["v"][k]), f"v differs at output {k}"
         led, e2 = integ.measure(), two["energies"][k]
-        e1 = [led.kinetic, led.tet_strain, led.bond, led.dissipated, led.external_work, led.residual, led.inserted]
+        e1 = [led.kinetic, led.tet_strain, led.bond, led.dissipated, led.external_work, led.residual, led.inserted,
+              led.damping]
         assert np.allclose(e2, e1, rtol=0, atol=1e-12 * max(map(abs, e1))), f"energies differ at output {k}"
     assert integ.state.step == two["steps"] and system.n_nodes > 1.1 * n0
     ins = np.array(system.insertions, dtype=float)
@@ -248,6 +252,51 @@ def test_gdem_run_under_mpiexec_writes_one_result(tmp_path):
     assert (tmp_path / "two" / "fields.xdmf").exists()
     np.testing.assert_allclose(two.fields(-1).displacement, one.fields(-1).displacement, rtol=0,
                                atol=1e-9 * np.abs(one.fields(-1).displacement).max())
+
+
+@pytest.mark.parametrize("scene,damping", [("rod", "model.local_damping=0.3"), ("rod", "model.kinetic_damping=true"),
+                                           ("plate", "model.local_damping=0.3"),
+                                           ("plate", "model.kinetic_damping=true")])
+def test_local_and_kinetic_damping_on_two_ranks_are_bitwise_one_process(tmp_path, scene, damping):
+    """Local damping on each rank's own dofs (its ghosts masked out), kinetic damping resetting
+    on the whole run's kinetic energy (summed over the ranks each step): u and v bitwise the
+    one-process run's at every recorded step, the damping work to round-off (METIS parts); the
+    particle rod, and the adaptive plate whose splits hand the ghosts their owners' velocities."""
+    import gdem_fracture as gf
+
+    path, sets = (ROD, (damping, *ROD_SHORT)) if scene == "rod" else (PLATE, (damping, *PLATE_FAST))
+    two = _ranks(tmp_path, 2, path, *sets)
+    assert not bool(two["fused"]) and two["halo"].min() > 0
+    sc = gf.Simulation.from_toml(path, list(sets)).scene
+    system, integ = _one_process(sc)
+    assert integ._damper is not None
+    for k in range(len(two["u"])):
+        integ.advance_to((k + 1) * sc.time.output_interval)
+        assert np.array_equal(integ.state.u, two["u"][k]), f"u differs at output {k}"
+        assert np.array_equal(integ.state.v, two["v"][k]), f"v differs at output {k}"
+        led = integ.measure()
+        assert abs(two["energies"][k][7] - led.damping) <= 1e-12 * max(led.kinetic, led.tet_strain, 1e-300)
+    assert integ.ledger.damping > 0.0  # it did damp (local: work against the motion; kinetic: resets)
+    if "kinetic" in damping:
+        assert integ._damper.resets >= 1
+
+
+def test_a_killed_two_rank_run_with_local_damping_resumes_bitwise(tmp_path):
+    """The last step's local damping forces (the trapezoidal rule of their work) are in each rank's
+    checkpoint part: killed and resumed, the run equals the uninterrupted one bit for bit."""
+    import gdem_fracture as gf
+
+    opts = [str(ROD), "--no-progress", "--set", "model.local_damping=0.3", "--set", "output.plots=false",
+            "--set", "output.field_interval=2e-5", "--set", "output.checkpoint_interval=1e-6",
+            "--set", "time.end=1.2e-4", "--set", "time.output_interval=2e-6"]
+    whole = subprocess.run(_gdem_mpi(2, "run", *opts, "--out", str(tmp_path / "whole")), capture_output=True,
+                           text=True, env=ENV, timeout=600, cwd=ROOT)
+    assert whole.returncode == 0, whole.stderr[-3000:]
+    _kill_and_resume(opts, tmp_path / "killed", 4e-5, poll=0.02)
+    a, b = gf.Results.open(tmp_path / "whole"), gf.Results.open(tmp_path / "killed")
+    _same_run(a, b)
+    np.testing.assert_array_equal(b.series["damping"], a.series["damping"])
+    assert b.summary["resumed"] and a.series["damping"][-1] > 0.0
 
 
 def _run_one_and_two(tmp_path, scenario, args) -> tuple:

@@ -249,9 +249,10 @@ def _refuse_unsupported(scenario) -> None:
     if m.kind == "adaptive" and m.kinematics != "small_strain":
         raise InputError("co-rotated adaptive tets do not run on several ranks yet (kinematics = \"small_strain\" "
                          "does)", "run it on one process, or set [model] kinematics = \"small_strain\"")
-    if m.local_damping or m.stiffness_damping or m.kinetic_damping:
-        raise InputError("local, stiffness-proportional and kinetic damping do not run on several ranks yet "
-                         "(mass-proportional [model] damping does)", "run it on one process, or use [model] damping")
+    if m.stiffness_damping or m.kinetic_damping_correction:
+        raise InputError("stiffness-proportional damping and kinetic damping's correction do not run on several "
+                         "ranks yet (mass-proportional, local and kinetic damping do)",
+                         "run it on one process, or use [model] damping, local_damping or kinetic_damping")
     if getattr(scenario, "contact", None) is not None:
         raise InputError("[contact] (general contact) does not run on several ranks yet",
                          "run it on one process, or remove [contact]")
@@ -279,9 +280,17 @@ class RankRun:
         self.g2l[d.node] = np.arange(d.node.size)
         self.halo = HaloExchange(comm, d)
         own = d.own_node
+        m = scenario.model
+        rank_velocities = local_velocities(velocities, self.g2l, own)
         integ = self.integ = ExplicitIntegrator(
-            RankSystem(d, self.halo), local_tractions(tractions, self.g2l, own),
-            local_velocities(velocities, self.g2l, own), self.dt, damping=scenario.model.damping, fused=False)
+            RankSystem(d, self.halo), local_tractions(tractions, self.g2l, own), rank_velocities, self.dt,
+            damping=m.damping, fused=False, local_damping=m.local_damping, kinetic_damping=m.kinetic_damping)
+        if integ._damper is not None:  # local, kinetic: on the owned nodes, the kinetic energy the run's
+            from gdem_fracture.parallel.damping import RankDamper
+
+            integ._damper = RankDamper(comm, lambda: d.own_node, integ.system, rank_velocities, self.dt,
+                                       integ.inv_m, local=m.local_damping, kinetic=m.kinetic_damping,
+                                       version=lambda: getattr(d.system, "version", 0))
         # the energy-growth guard judges the whole run's ledger (ledger()), not a rank's share
         self.energy_tolerance, integ.energy_tolerance = integ.energy_tolerance, np.inf
         self._largest, self._violations, self._first_violation = 0.0, 0, 0.0
@@ -443,8 +452,9 @@ class RankRun:
 
         d, s = self.domain, self.integ.state
         own = np.nonzero(d.own_node)[0]
+        damper = self.integ._damper
         write_rank_checkpoint(folder, self.rank, d.node[own], s.u[:, own], s.v[:, own], s.f[:, own],
-                              own_history(d))
+                              own_history(d), None if damper is None else damper.own_checkpoint(own))
         led = self.integ.ledger
         vec = np.array([getattr(led, n) for n in LEDGER_SCALARS] + [*led.impulse, *led.momentum])
         ledgers = self.comm.gather(vec, root=0)  # also: every rank's part is in place
@@ -470,6 +480,10 @@ class RankRun:
             for name, arr in (("u", s.u), ("v", s.v), ("f", s.f)):
                 arr[...] = data[name][:, d.node]
         s.time, s.step = float(data["time"]), int(data["step"])
+        if integ._damper is not None:  # the last local damping forces of this rank's nodes, kinetic damping's peak
+            from gdem_fracture.damping import restore_state
+
+            restore_state(integ, {**data, "f_damping": data["f_damping"][:, :, d.node]})
         vec = par["ledgers"][self.rank]
         k = len(LEDGER_SCALARS)
         for i, name in enumerate(LEDGER_SCALARS):

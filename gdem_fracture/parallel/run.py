@@ -26,8 +26,9 @@ the global bond history), plus each rank's own ledger and the partition (``paral
 ``mpiexec -n N gdem run --resume DIR`` on the same N continues bit for bit; another N is refused.
 
 Each rank takes the step a one-process run would (the fused sweep where the scene's stages allow,
-split around the halo exchange). Not yet on several ranks: local/stiffness/kinetic damping,
-general contact, co-rotated adaptive tets (each refused with one line). The adaptive mode's gathers
+split around the halo exchange). Not yet on several ranks: stiffness-proportional damping and
+kinetic damping's correction, general contact, co-rotated adaptive tets (each refused with one
+line). The adaptive mode's gathers
 follow its node count (``RankRun.version``: rebuilt at the first output step after a split).
 """
 from __future__ import annotations
@@ -100,9 +101,23 @@ class _CheckpointView:
         self.ledger.largest = rank_run._largest
         self.ledger.impulse, self.ledger.momentum = total[k:k + 3], total[k + 3:k + 6]
         self._violations, self._last_violation = rank_run._violations, rank_run._first_violation
-        self._damper = None
+        # the damping the index carries: kinetic damping's peak tracking (the same on every rank); the
+        # last local damping forces are in the ranks' parts
+        damper = rank_run.integ._damper
+        self._damper = None if damper is None else _IndexDamper(damper)
         self.deletions = rows
         self.system = _History(history, view.system.n_nodes)
+
+
+class _IndexDamper:
+    """What checkpoint.checkpoint_state reads of a damper, for the index: its kinds, no nodes."""
+
+    def __init__(self, damper):
+        self._d = damper
+
+    def checkpoint(self) -> dict:
+        full = self._d.checkpoint()
+        return {**full, "f_damping": full["f_damping"][:, :, :0]}
 
 
 class _History:

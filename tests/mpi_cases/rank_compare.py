@@ -38,7 +38,7 @@ for k in range(1, n_out + 1):
         us.append(state[0])
         vs.append(state[1])
         energies.append([led.kinetic, led.tet_strain, led.bond, led.dissipated, led.external_work, led.residual,
-                         led.inserted])
+                         led.inserted, led.damping])
 rows = run.deletions()
 if comm.Get_rank() == 0:
     # one array per output step (an adaptive run's node count grows at its splits)
