@@ -337,11 +337,15 @@ class AdaptiveSystem:
         self._front_ids = np.nonzero(self.front)[0].astype(np.int64)
         self._any_front = bool(self._front_ids.size)
         # the tets at the front faces' vertices: their corner forces are what the vertex check reads
+        self._front_tets = self.tets_at_vertices(self._front_ids)
+
+    def tets_at_vertices(self, faces) -> np.ndarray:
+        """The tets around the vertices of ``faces`` (sorted): whose corner forces the front's
+        vertex check of those faces reads."""
         top = self.topology
-        fv = np.unique(top.vertices[self._front_ids].ravel())
+        fv = np.unique(top.vertices[faces].ravel())
         cs = [top.vertex_corner[top.vertex_ptr[x]:top.vertex_ptr[x + 1]] for x in fv]
-        self._front_tets = (np.unique(np.concatenate(cs) % self.n_tets).astype(np.int64) if cs
-                            else np.zeros(0, dtype=np.int64))
+        return np.unique(np.concatenate(cs) % self.n_tets).astype(np.int64) if cs else np.zeros(0, dtype=np.int64)
 
     def _split(self, idx, u=None):
         """Split the vertices of faces ``idx`` where their tets no longer connect; with ``u`` (a

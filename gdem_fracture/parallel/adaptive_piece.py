@@ -79,14 +79,12 @@ class AdaptivePiece:
         held = np.zeros(T, dtype=bool)
         held[self._holder_t[self._holder_r == rank]] = True
         self.tets = np.nonzero(held)[0]
-        self._held = held
         self._multi = np.bincount(self._holder_t, minlength=T)[self._holder_t] > 1  # the pairs that need an exchange
         own_tet = parts == rank
         self._own_face = own_tet[top.pairs[:, 0]]  # a face's owner: the part of its first tet
         self._local_face = held[top.pairs[:, 0]] & held[top.pairs[:, 1]]
         self.check_ids = G._check_ids[self._own_face[G._check_ids]].astype(np.int64)
         self.check_tets = np.unique(top.pairs[self.check_ids].ravel()).astype(np.int64)
-        Tl = self.tets.size
         self._corner = (np.arange(4)[:, None] * T + self.tets[None, :]).ravel()  # local a*Tl+i -> global corner
         self._grad = np.ascontiguousarray(G.geometry.grad[:, self.tets])
         self._volume = np.ascontiguousarray(G.geometry.volume[self.tets])
@@ -97,7 +95,6 @@ class AdaptivePiece:
         self._fq = np.zeros((0, 9))
         self._eb = np.zeros((0, 2))
         self.rebuild()
-        self.n_local_tets = Tl
 
     def __getattr__(self, name):  # the law, the kinematics, the stages' facts: G's
         if name == "G":
@@ -153,17 +150,14 @@ class AdaptivePiece:
     def refresh_faces(self) -> None:
         """The inserted faces this rank evaluates (both tets local; in insertion order) and the
         front faces it checks (its own), with the tets around their vertices."""
-        G, top = self.G, self.G.topology
+        G = self.G
         self.live = G.live[self._local_face[G.live]].astype(np.int64)
         self._own_live = self._own_face[self.live]
         if self._fq.shape[0] != self.live.size:
             self._fq = np.zeros((self.live.size, 9))
             self._eb = np.zeros((self.live.size, 2))
         self.front_ids = G._front_ids[self._own_face[G._front_ids]].astype(np.int64)
-        fv = np.unique(top.vertices[self.front_ids].ravel())
-        cs = [top.vertex_corner[top.vertex_ptr[x]:top.vertex_ptr[x + 1]] for x in fv]
-        self.front_tets = (np.unique(np.concatenate(cs) % G.n_tets).astype(np.int64) if cs
-                           else np.zeros(0, dtype=np.int64))
+        self.front_tets = G.tets_at_vertices(self.front_ids)
 
     # ------------------------------------------------------------------ forces
     def forces(self, u, f, with_energy: bool = False):

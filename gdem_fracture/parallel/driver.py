@@ -23,7 +23,8 @@ same numbers, so both delete it at the same step; it is logged once, by the rank
 tet (``rows``).
 
 Gathers on rank 0 (:class:`NodeGather`, one buffer-based ``Gatherv`` per call): the whole state
-(``gather_state``: field snapshots, checkpoints) or only chosen nodes of u, v, f (the record stage:
+(``gather_state``: for a recorder that does not say what it reads; field snapshots and
+checkpoints are written by every rank instead) or only chosen nodes of u, v, f (the record stage:
 what the recorders read), each node's values from the rank that owns it, placed at its global
 index, so rank 0's sums over them are a one-process run's.
 """

@@ -8,8 +8,9 @@ summed on rank 0 and what the recorders read is gathered there: the nodes each r
 u, the prescribed-velocity nodes' f; every node of u, v, f if a recorder does not say), each
 node's values from the rank that owns it, at its global index (one ``Gatherv``; the index lists
 are fixed at the start), so the recorders sum the numbers of a one-process run in its order. The
-whole state is gathered only for a checkpoint. Field snapshots are written by every rank, its own
-tets' piece (:mod:`gdem_fracture.parallel.fields`: nothing gathered), under one fields.xdmf.
+whole state is gathered only for a recorder that does not say what it reads. Field snapshots are
+written by every rank, its own tets' piece (:mod:`gdem_fracture.parallel.fields`: nothing
+gathered), under one fields.xdmf.
 Rank 0 owns the output folder and writes the rest of what a serial run writes (results.h5,
 fields.xdmf, plots, summary.json with ``ranks``, the halo sizes and
 ``record_bytes_per_output_step`` against ``full_state_bytes``): one result, readable by
@@ -21,15 +22,15 @@ forwards it to every rank) is acted on at the first output step after any rank s
 then end as a serial run does, results kept. Any other error on one rank prints one line naming
 the rank and aborts the whole run (``MPI_Abort``: no rank is left waiting) with its exit code.
 
-Checkpoints are the serial format, written by rank 0 from every rank's part (the whole state,
-the global bond history), plus each rank's own ledger and the partition (``parallel/``), so
+Checkpoints are not gathered either: every rank writes its own nodes' state and the history it
+owns (``checkpoint_ranks/``), rank 0 the index naming them, with each rank's own ledger and the
+partition (``parallel/``); ``checkpoint.read_checkpoint`` merges them into the serial format, and
 ``mpiexec -n N gdem run --resume DIR`` on the same N continues bit for bit; another N is refused.
 
 Each rank takes the step a one-process run would (the fused sweep where the scene's stages allow,
 split around the halo exchange). Not yet on several ranks: stiffness-proportional damping and
 kinetic damping's correction, general contact, co-rotated adaptive tets (each refused with one
-line). The adaptive mode's gathers
-follow its node count (``RankRun.version``: rebuilt at the first output step after a split).
+line). The adaptive mode's gathers follow its node count (``RankRun.version``: rebuilt at the first output step after a split).
 """
 from __future__ import annotations
 
@@ -91,10 +92,11 @@ class GlobalView:
 class _CheckpointView:
     """What write_checkpoint reads of an integrator, for the whole run (rank 0)."""
 
-    def __init__(self, view, u, v, f, history, ledgers, rows, rank_run):
+    def __init__(self, view, history, ledgers, rows, rank_run):
         from gdem_fracture.checkpoint import LEDGER_SCALARS
 
-        self.state = State(u, v, f, view.state.time, view.state.step)
+        empty = np.zeros((3, 0))  # the state is in the ranks' parts (state_ranks)
+        self.state = State(empty, empty, empty, view.state.time, view.state.step)
         total = ledgers.sum(axis=0)
         k = len(LEDGER_SCALARS)
         self.ledger = Ledger(**{n: float(total[i]) for i, n in enumerate(LEDGER_SCALARS) if n != "largest"})
@@ -249,11 +251,10 @@ class DistributedRun(Run):
                 self._record_out = {name: np.full((3, n), np.nan) for name in self.record_gather.names}
             how = ", ".join(f"{wanted[a].size} nodes of {a}" for a in STATE_ARRAYS)
         self.log(f"  record gathers {self.record_bytes:,} B per output step on rank 0 ({how}; the whole state: "
-                 f"{self.full_state_bytes:,} B, at checkpoints)")
+                 f"{self.full_state_bytes:,} B)")
 
-    def record(self, full: bool = False):
-        """Collective: the summed ledger and what the recorders read (``full``: the whole state, for
-        a field snapshot); rank 0 records them."""
+    def record(self):
+        """Collective: the summed ledger and what the recorders read; rank 0 records them."""
         rr = self.rank_run
         led = rr.ledger()
         if self.record_gather is not None and self._record_version != rr.version:  # an adaptive split
@@ -262,7 +263,7 @@ class DistributedRun(Run):
             if self.rank == 0:
                 n = self.system.n_nodes
                 self._record_out = {name: np.full((3, n), np.nan) for name in self.record_gather.names}
-        if full or self.record_gather is None:
+        if self.record_gather is None:
             state = rr.gather_state(with_forces=True)
         else:
             got = rr.gather_nodes(self.record_gather, self._record_out)
@@ -292,8 +293,7 @@ class DistributedRun(Run):
         if self.rank != 0:
             return
         ledgers, rows = got
-        empty = np.zeros((3, 0))
-        view = _CheckpointView(self.integ, empty, empty, empty, self.system.history(), ledgers, rows, rr)
+        view = _CheckpointView(self.integ, self.system.history(), ledgers, rows, rr)
         self.results.flush()
         write_checkpoint(self.out, scenario=self.scenario, dt=self.dt, stable=self.stable_info, integ=view,
                          k_out=k, buffers=self.results.buffers, snapshots=self.fields.snapshots,
